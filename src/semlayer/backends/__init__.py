@@ -1,0 +1,35 @@
+"""Stage backends and their registration.
+
+Built in: ``classical`` segmentation and completion (the CPU default, no weights), the
+baselines the benchmark compares against (``faces`` segmentation, ``none`` and ``convex``
+completion), the ``fit`` and ``potrace`` vectorizers, and the ``diffusion`` segmentation and
+completion backends of the ``semlayer[diffusion]`` extra, imported only when selected.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from semlayer import registry
+
+
+def _lazy(module: str, attr: str):
+    def factory(**options: Any):
+        import importlib
+
+        return getattr(importlib.import_module(module), attr)(**options)
+
+    factory.__qualname__ = f"{module}.{attr}"
+    return factory
+
+
+def register_builtin() -> None:
+    registry.register("segment", "classical", _lazy("semlayer.backends.classical.segment", "ClassicalSegmenter"))
+    registry.register("segment", "faces", _lazy("semlayer.backends.baselines", "FacesSegmenter"))
+    registry.register("segment", "diffusion", _lazy("semlayer.backends.diffusion", "make_segmenter"))
+    registry.register("complete", "classical", _lazy("semlayer.backends.classical.complete", "ClassicalCompleter"))
+    registry.register("complete", "none", _lazy("semlayer.backends.baselines", "NoCompletion"))
+    registry.register("complete", "convex", _lazy("semlayer.backends.baselines", "ConvexHullCompletion"))
+    registry.register("complete", "diffusion", _lazy("semlayer.backends.diffusion", "make_completer"))
+    registry.register("vectorize", "fit", _lazy("semlayer.backends.vectorize", "FitVectorizer"))
+    registry.register("vectorize", "potrace", _lazy("semlayer.backends.vectorize", "PotraceVectorizer"))

@@ -1,0 +1,192 @@
+"""Command line: ``semlayer decompose INPUT -o OUTPUT.svg`` and friends.
+
+Exit codes: 0 ok, 2 bad input or usage, 1 internal error. ``-`` means stdin / stdout.
+Subcommands of other modules (``bench``, ``data``, ``train``) are imported only when used.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import os
+import sys
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+from semlayer.errors import InputError, SemlayerError
+
+_EXTERNAL = {
+    "bench": ("semlayer.bench", "run the benchmark on a folder of cases"),
+    "data": ("semlayer.data.cli", "build datasets and benchmark cases from icon sets"),
+    "train": ("semlayer.training.cli", "train the generative backends (semlayer[diffusion])"),
+}
+STAGES = ("segment", "complete", "vectorize")
+
+
+def _parse_value(text: str) -> Any:
+    try:
+        return json.loads(text)
+    except ValueError:
+        return text
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="semlayer", description="Give flattened icons their layers back.")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    d = sub.add_parser("decompose", help="flattened icon in, layered editable SVG out")
+    d.add_argument("input", help="SVG, PNG or JPEG file ('-' for stdin)")
+    d.add_argument("-o", "--output", required=True, help="layered SVG to write ('-' for stdout)")
+    d.add_argument("--json", metavar="FILE", help="write a JSON report of parts and timings")
+    d.add_argument("--preview", metavar="FILE.png", help="write a preview sheet (PNG)")
+    d.add_argument(
+        "--backend",
+        action="append",
+        default=[],
+        metavar="STAGE=NAME",
+        help=f"backend of a stage ({', '.join(STAGES)}); repeatable, e.g. --backend segment=diffusion",
+    )
+    d.add_argument(
+        "--option",
+        action="append",
+        default=[],
+        metavar="STAGE.KEY=VALUE",
+        help="backend option, e.g. --option segment.weights=/models/seg (VALUE parsed as JSON if it can be)",
+    )
+    d.add_argument("--order", choices=("weighted", "paper"), help="ILP objective for the layer order")
+    d.add_argument("--stroke-width", type=float, metavar="PX", help="stroke width in pixels of the 512 px silhouette (default: measured)")
+    d.add_argument("--size", type=int, metavar="PX", help="silhouette size on the long side (default 512)")
+    d.add_argument("-q", "--quiet", action="store_true", help="do not print warnings")
+    sub.add_parser("backends", help="list the registered backends of every stage")
+    for name, (_, help_text) in _EXTERNAL.items():
+        sub.add_parser(name, help=help_text, add_help=False)
+    return parser
+
+
+def _config_from_args(args: argparse.Namespace):
+    from semlayer.config import PipelineConfig
+
+    cfg = PipelineConfig()
+    for item in args.backend:
+        stage, sep, name = item.partition("=")
+        if not sep or stage not in STAGES or not name:
+            raise InputError(f"--backend expects STAGE=NAME with STAGE one of {', '.join(STAGES)}, got {item!r}")
+        stage_cfg = getattr(cfg, stage)
+        cfg = replace(cfg, **{stage: replace(stage_cfg, backend=name)})
+    for item in args.option:
+        key, sep, value = item.partition("=")
+        stage, dot, opt = key.partition(".")
+        if not sep or not dot or stage not in STAGES or not opt:
+            raise InputError(f"--option expects STAGE.KEY=VALUE, got {item!r}")
+        stage_cfg = getattr(cfg, stage)
+        options = dict(stage_cfg.options)
+        options[opt] = _parse_value(value)
+        cfg = replace(cfg, **{stage: replace(stage_cfg, options=options)})
+    if args.order:
+        cfg = replace(cfg, order=replace(cfg.order, objective=args.order))
+    if args.stroke_width is not None:
+        if args.stroke_width <= 0:
+            raise InputError("--stroke-width must be positive")
+        cfg = replace(cfg, raster=replace(cfg.raster, stroke_width=args.stroke_width))
+    if args.size is not None:
+        if not 64 <= args.size <= 4096:
+            raise InputError("--size must be between 64 and 4096")
+        cfg = replace(cfg, raster=replace(cfg.raster, size=args.size))
+    return cfg
+
+
+def _same_file(a: str, b: str) -> bool:
+    if a == "-" or b == "-":
+        return False
+    try:
+        return Path(a).resolve() == Path(b).resolve() or (
+            Path(b).exists() and os.path.samefile(a, b)
+        )
+    except OSError:
+        return False
+
+
+def _decompose(args: argparse.Namespace) -> int:
+    from semlayer.io.atomic import write_atomic
+    from semlayer.pipeline import decompose
+
+    for out in (args.output, args.json, args.preview):
+        if out and _same_file(args.input, out):
+            raise InputError(f"refusing to overwrite the input file {args.input}")
+    for out in (args.json, args.preview):
+        if out == "-":
+            raise InputError("only --output may be '-' (stdout)")
+    for out in (args.output, args.json, args.preview):
+        if out and out != "-":
+            parent = Path(out).parent
+            if not parent.is_dir():
+                raise InputError(f"cannot write {out}: folder {parent} does not exist")
+    cfg = _config_from_args(args)
+    icon = decompose(args.input, config=cfg)
+    svg = icon.to_svg()
+    report = json.dumps(icon.to_report(), indent=2) + "\n" if args.json else None
+    preview = None
+    if args.preview:
+        from semlayer.preview import preview_png
+
+        preview = preview_png(icon)
+    # Every output is computed before any is written; each write is atomic.
+    if args.output == "-":
+        sys.stdout.write(svg)
+        sys.stdout.flush()
+    else:
+        write_atomic(args.output, svg)
+    if report is not None:
+        write_atomic(args.json, report)
+    if preview is not None:
+        write_atomic(args.preview, preview)
+    if not args.quiet:
+        for w in icon.warnings:
+            print(f"semlayer: warning: {w}", file=sys.stderr)
+    return 0
+
+
+def _list_backends() -> int:
+    from semlayer import registry
+
+    for stage in STAGES:
+        print(f"{stage}: {', '.join(registry.names(stage))}")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    try:
+        if argv and argv[0] in _EXTERNAL:
+            module = importlib.import_module(_EXTERNAL[argv[0]][0])
+            return int(module.main(argv[1:]) or 0)
+        parser = build_parser()
+        try:
+            args = parser.parse_args(argv)
+        except SystemExit as exc:  # argparse: 2 on usage errors, 0 on --help
+            return int(exc.code or 0)
+        if args.command == "decompose":
+            return _decompose(args)
+        if args.command == "backends":
+            return _list_backends()
+        parser.print_help()
+        return 2
+    except InputError as exc:
+        print(f"semlayer: error: {exc}", file=sys.stderr)
+        return 2
+    except SemlayerError as exc:
+        print(f"semlayer: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("semlayer: interrupted", file=sys.stderr)
+        return 130
+    except Exception as exc:  # noqa: BLE001 - one line, never a traceback, unless asked
+        if os.environ.get("SEMLAYER_DEBUG"):
+            raise
+        print(f"semlayer: internal error: {type(exc).__name__}: {exc}", file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,90 @@
+"""One frozen config dataclass per stage, nested in :class:`PipelineConfig`.
+
+The defaults here are the single source of truth; the CLI only overrides what the user set.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from typing import Any, Literal
+
+
+@dataclass(frozen=True)
+class RasterConfig:
+    size: int = 512
+    """Pixels on the long side of the silhouette."""
+    max_input_pixels: int = 40_000_000
+    """Bitmaps with more pixels than this are refused (a decompression-bomb guard)."""
+    max_input_bytes: int = 64 * 1024 * 1024
+    stroke_width: float | None = None
+    """Stroke width in pixels of the silhouette; ``None`` measures it on the input."""
+
+
+@dataclass(frozen=True)
+class SegmentConfig:
+    backend: str = "classical"
+    options: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class CompleteConfig:
+    backend: str = "classical"
+    options: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class MergeConfig:
+    iou_threshold: float = 0.7
+    """The paper's tau: completed fragments whose IoU exceeds it become one part."""
+
+
+@dataclass(frozen=True)
+class OrderConfig:
+    objective: Literal["weighted", "paper"] = "weighted"
+    """``paper``: the paper's ILP with 0/1 coverage indicators; ``weighted``: the same ILP
+    form with the indicators weighted by covered area (see :mod:`semlayer.stages.order`)."""
+    lam: float = 1.0
+    solver: Literal["auto", "milp", "dp"] = "auto"
+    """``milp``: scipy's HiGHS; ``dp``: exact dynamic programme over subsets (same optimum,
+    no scipy.optimize import); ``auto``: dp up to ``dp_max_parts`` parts, else milp."""
+    dp_max_parts: int = 14
+    min_overlap: int = 8
+    """Overlaps of at most this many pixels count as none in the ``paper`` objective's 0/1
+    indicators (anti-aliasing makes touching parts overlap by a few pixels)."""
+
+
+@dataclass(frozen=True)
+class VectorizeConfig:
+    backend: str = "fit"
+    tolerance: float = 0.35
+    """Maximum distance in pixels between a fitted curve and the traced outline."""
+    decimals: int | None = None
+    """Decimals of output coordinates; ``None`` picks them from the view box size."""
+    options: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class PipelineConfig:
+    raster: RasterConfig = field(default_factory=RasterConfig)
+    segment: SegmentConfig = field(default_factory=SegmentConfig)
+    complete: CompleteConfig = field(default_factory=CompleteConfig)
+    merge: MergeConfig = field(default_factory=MergeConfig)
+    order: OrderConfig = field(default_factory=OrderConfig)
+    vectorize: VectorizeConfig = field(default_factory=VectorizeConfig)
+
+    def with_backends(
+        self,
+        *,
+        segment: str | None = None,
+        complete: str | None = None,
+        vectorize: str | None = None,
+    ) -> "PipelineConfig":
+        """A copy with the named stage backends replaced (``None`` keeps the current one)."""
+        cfg = self
+        if segment is not None:
+            cfg = replace(cfg, segment=replace(cfg.segment, backend=segment))
+        if complete is not None:
+            cfg = replace(cfg, complete=replace(cfg.complete, backend=complete))
+        if vectorize is not None:
+            cfg = replace(cfg, vectorize=replace(cfg.vectorize, backend=vectorize))
+        return cfg

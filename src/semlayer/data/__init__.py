@@ -1,0 +1,1 @@
+"""Dataset builders (segmentation, completion, benchmark cases) and icon-set readers."""

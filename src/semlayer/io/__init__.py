@@ -1,0 +1,1 @@
+"""Reading icons (SVG, PNG, JPEG) and writing layered SVGs, reports and previews."""

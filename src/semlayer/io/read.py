@@ -1,0 +1,192 @@
+"""Read an icon file (SVG, PNG, JPEG) into a :class:`~semlayer.types.SourceIcon`."""
+
+from __future__ import annotations
+
+import io
+import re
+from pathlib import Path
+
+import numpy as np
+
+from semlayer.config import RasterConfig
+from semlayer.errors import InputError
+from semlayer.io.svg_safe import local_name, parse_svg, to_bytes
+from semlayer.types import SourceIcon
+
+_PNG = b"\x89PNG\r\n\x1a\n"
+_JPEG = b"\xff\xd8\xff"
+_NUMBER = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?")
+
+
+def read_bytes(source: str | Path | bytes, *, max_bytes: int) -> tuple[bytes, str]:
+    """The file's bytes and a name for messages; ``"-"`` reads standard input."""
+    if isinstance(source, (bytes, bytearray)):
+        data, name = bytes(source), "<bytes>"
+    elif str(source) == "-":
+        import sys
+
+        data, name = sys.stdin.buffer.read(max_bytes + 1), "<stdin>"
+    else:
+        path = Path(source)
+        if not path.exists():
+            raise InputError(f"{path}: no such file")
+        if not path.is_file():
+            raise InputError(f"{path}: not a regular file")
+        size = path.stat().st_size
+        if size > max_bytes:
+            raise InputError(f"{path}: file is {size:,} bytes; at most {max_bytes:,} are read")
+        try:
+            data = path.read_bytes()
+        except OSError as exc:
+            raise InputError(f"{path}: cannot read ({exc.strerror})") from None
+        name = str(path)
+    if len(data) > max_bytes:
+        raise InputError(f"{name}: input is over {max_bytes:,} bytes")
+    if not data.strip():
+        raise InputError(f"{name}: file is empty")
+    return data, name
+
+
+def sniff(data: bytes, name: str) -> str:
+    """``"png"``, ``"jpeg"`` or ``"svg"`` from the content (the name is only a hint)."""
+    if data.startswith(_PNG):
+        return "png"
+    if data.startswith(_JPEG):
+        return "jpeg"
+    head = data[:4096].lstrip(b"\xef\xbb\xbf").lstrip()
+    if head.startswith(b"<") or name.lower().endswith((".svg", ".xml")):
+        return "svg"
+    suffix = name.lower().rsplit(".", 1)[-1] if "." in name else ""
+    if suffix in ("png", "jpg", "jpeg", "gif", "bmp", "webp"):
+        raise InputError(f"{name}: not a valid {suffix.upper()} image (unrecognised content)")
+    raise InputError(f"{name}: unrecognised file format (expected SVG, PNG or JPEG)")
+
+
+def read_icon(source: str | Path | bytes, *, config: RasterConfig | None = None) -> SourceIcon:
+    """Read an SVG or bitmap icon. Raises :class:`InputError` on any unusable input."""
+    config = config or RasterConfig()
+    data, name = read_bytes(source, max_bytes=config.max_input_bytes)
+    kind = sniff(data, name)
+    try:
+        if kind == "svg":
+            return _read_svg(data)
+        return _read_bitmap(data, config)
+    except InputError as exc:
+        if name != "<bytes>" and not str(exc).startswith(name):
+            raise InputError(f"{name}: {exc}") from None
+        raise
+
+
+def _length(value: str | None) -> float | None:
+    if not value:
+        return None
+    value = value.strip()
+    if value.endswith("%"):
+        return None
+    m = _NUMBER.match(value)
+    if not m:
+        return None
+    number = float(m.group(0))
+    unit = value[m.end():].strip()
+    factor = {"": 1, "px": 1, "pt": 4 / 3, "pc": 16, "mm": 96 / 25.4, "cm": 96 / 2.54, "in": 96}.get(unit)
+    return number * factor if factor else None
+
+
+def _read_svg(data: bytes) -> SourceIcon:
+    root, warnings = parse_svg(data)
+    view_box = None
+    if "viewBox" in root.attrib:
+        nums = [float(v) for v in _NUMBER.findall(root.attrib["viewBox"])]
+        if len(nums) != 4 or nums[2] <= 0 or nums[3] <= 0:
+            raise InputError(f"invalid viewBox {root.attrib['viewBox']!r}")
+        view_box = (nums[0], nums[1], nums[2], nums[3])
+    else:
+        w, h = _length(root.attrib.get("width")), _length(root.attrib.get("height"))
+        if w and h and w > 0 and h > 0:
+            view_box = (0.0, 0.0, w, h)
+            warnings.append("SVG has no viewBox; using its width and height")
+    if view_box is None:
+        raise InputError("SVG has neither a viewBox nor a width and height")
+    stroke = _common_stroke_width(root)
+    return SourceIcon(
+        kind="svg",
+        view_box=view_box,
+        svg_bytes=to_bytes(root),
+        stroke_width_user=stroke,
+        warnings=tuple(warnings),
+    )
+
+
+def _common_stroke_width(root) -> float | None:
+    """The stroke width shared by every stroked element, when the SVG is pure line art
+    (strokes, no filled shapes, no transforms that scale); else ``None``."""
+    widths: set[float] = set()
+    shapes = {"path", "rect", "circle", "ellipse", "line", "polyline", "polygon"}
+
+    def walk(elem, inherited: dict[str, str]) -> bool:
+        style = dict(inherited)
+        for key in ("fill", "stroke", "stroke-width"):
+            if key in elem.attrib:
+                style[key] = elem.attrib[key]
+        if "style" in elem.attrib:
+            for decl in elem.attrib["style"].split(";"):
+                if ":" in decl:
+                    k, v = decl.split(":", 1)
+                    if k.strip() in ("fill", "stroke", "stroke-width"):
+                        style[k.strip()] = v.strip()
+        if "transform" in elem.attrib:
+            return False
+        if local_name(elem.tag) in shapes:
+            stroked = style.get("stroke", "none") not in ("none", "transparent")
+            filled = style.get("fill", "black") not in ("none", "transparent")
+            if filled or not stroked:
+                return False
+            width = _length(style.get("stroke-width", "1"))
+            if width is None:
+                return False
+            widths.add(round(width, 6))
+        return all(walk(child, style) for child in elem if isinstance(child.tag, str))
+
+    if walk(root, {}) and len(widths) == 1:
+        return widths.pop()
+    return None
+
+
+def _read_bitmap(data: bytes, config: RasterConfig) -> SourceIcon:
+    from PIL import Image, UnidentifiedImageError
+
+    Image.MAX_IMAGE_PIXELS = config.max_input_pixels
+    try:
+        with Image.open(io.BytesIO(data)) as im:
+            w, h = im.size
+            if w * h > config.max_input_pixels:
+                raise InputError(
+                    f"image is {w}x{h} pixels; at most {config.max_input_pixels:,} pixels are supported"
+                )
+            if w < 8 or h < 8:
+                raise InputError(f"image is {w}x{h} pixels; at least 8x8 is needed")
+            im.load()
+            rgba = np.asarray(im.convert("RGBA"), dtype=np.float32) / 255.0
+    except InputError:
+        raise
+    except Image.DecompressionBombError:
+        raise InputError(f"image is too large (over {config.max_input_pixels:,} pixels)") from None
+    except (UnidentifiedImageError, OSError, SyntaxError, ValueError) as exc:
+        raise InputError(f"not a readable image ({exc})") from None
+    lum = rgba[..., 0] * 0.2126 + rgba[..., 1] * 0.7152 + rgba[..., 2] * 0.0722
+    alpha = rgba[..., 3]
+    gray = lum * alpha + (1.0 - alpha)  # composited over white
+    coverage = 1.0 - gray
+    warnings: list[str] = []
+    if float(coverage.max() - coverage.min()) < 0.2:
+        raise InputError("image is uniform (no ink to decompose)")
+    border = np.concatenate([coverage[0], coverage[-1], coverage[:, 0], coverage[:, -1]])
+    if float(np.median(border)) > 0.5:
+        coverage = 1.0 - coverage
+        warnings.append("image has a dark background; treated as light ink on dark, inverted")
+    return SourceIcon(
+        kind="raster",
+        view_box=(0.0, 0.0, float(w), float(h)),
+        image=coverage.astype(np.float32),
+        warnings=tuple(warnings),
+    )

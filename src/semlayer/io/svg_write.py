@@ -1,0 +1,85 @@
+"""Write the layered SVG (the output contract).
+
+- The root ``<svg>`` keeps the input's viewBox.
+- Each part is exactly one ``<path>`` with a ``data-part`` attribute (its id), listed bottom
+  to top in document order; the area the element paints (fill plus stroke) is the part's
+  complete shape.
+- It draws like the input: white fill (none for open strokes), black stroke of the measured
+  stroke width, round joins and caps.
+"""
+
+from __future__ import annotations
+
+import math
+from xml.sax.saxutils import quoteattr
+
+import numpy as np
+
+from semlayer.types import LayeredIcon, VectorPath
+
+
+def coordinate_decimals(scale: float, pixel_precision: float = 0.1) -> int:
+    """Decimals that resolve ``pixel_precision`` pixels in user units (``scale`` units/px)."""
+    return max(0, int(math.ceil(-math.log10(pixel_precision * scale) - 1e-9)))
+
+
+def _fmt(value: float, decimals: int) -> str:
+    text = f"{value:.{decimals}f}"
+    if "." in text:
+        text = text.rstrip("0").rstrip(".")
+    if text in ("-0", ""):
+        text = "0"
+    return text
+
+
+def path_data(path: VectorPath, decimals: int) -> str:
+    """SVG path data of cubic subpaths, dropping segments that round to zero length."""
+    parts: list[str] = []
+    for sub in path.subpaths:
+        sub = np.round(np.asarray(sub, dtype=np.float64), decimals)
+        if len(sub) == 0:
+            continue
+        keep = [seg for seg in sub if np.abs(seg - seg[0]).max() > 0]
+        if not keep:
+            continue
+        f = lambda p: f"{_fmt(p[0], decimals)} {_fmt(p[1], decimals)}"  # noqa: E731
+        cmds = [f"M{f(keep[0][0])}"]
+        for seg in keep:
+            if _is_line(seg):
+                cmds.append(f"L{f(seg[3])}")
+            else:
+                cmds.append(f"C{f(seg[1])} {f(seg[2])} {f(seg[3])}")
+        if path.closed:
+            if np.allclose(keep[-1][3], keep[0][0]) and cmds[-1].startswith("L"):
+                cmds.pop()
+            cmds.append("Z")
+        parts.append("".join(cmds))
+    return "".join(parts)
+
+
+def _is_line(seg: np.ndarray) -> bool:
+    """A cubic whose control points lie on its chord, at a third and two thirds."""
+    p0, p1, p2, p3 = seg
+    return bool(np.allclose(p1, p0 + (p3 - p0) / 3, atol=1e-9) and np.allclose(p2, p0 + 2 * (p3 - p0) / 3, atol=1e-9))
+
+
+def layered_svg(icon: LayeredIcon, *, decimals: int | None = None) -> str:
+    x, y, w, h = icon.canvas.view_box
+    if decimals is None:
+        decimals = coordinate_decimals(icon.canvas.scale)
+    sw = _fmt(icon.stroke_width_user, max(decimals, 2))
+    lines = [
+        '<svg xmlns="http://www.w3.org/2000/svg" '
+        f'viewBox="{_fmt(x, 6)} {_fmt(y, 6)} {_fmt(w, 6)} {_fmt(h, 6)}">'
+    ]
+    for layer in icon.layers:
+        d = path_data(layer.path, decimals)
+        fill = "#fff" if layer.path.closed else "none"
+        rule = ' fill-rule="evenodd"' if len(layer.path.subpaths) > 1 else ""
+        lines.append(
+            f'  <path data-part="{layer.part.id}" data-kind={quoteattr(layer.part.kind)} '
+            f'fill="{fill}"{rule} stroke="#000" stroke-width="{sw}" '
+            f'stroke-linejoin="round" stroke-linecap="round" d="{d}"/>'
+        )
+    lines.append("</svg>")
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,89 @@
+"""Step 4: merge completed fragments of one object (the paper's IoU merge, tau = 0.7)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import replace
+
+import numpy as np
+
+from semlayer.types import AmodalPart
+
+
+def iou(a: np.ndarray, b: np.ndarray) -> float:
+    """Intersection over union of two bool masks (0 when both are empty)."""
+    union = int(np.count_nonzero(a | b))
+    return int(np.count_nonzero(a & b)) / union if union else 0.0
+
+
+def merge_fragments(parts: Sequence[AmodalPart], *, iou_threshold: float = 0.7) -> list[AmodalPart]:
+    """Merge every pair of parts whose amodal IoU exceeds ``iou_threshold``, transitively.
+
+    A merged part keeps the smallest id, unions the visible and amodal masks (and shapes),
+    and lists all fragment ids. Parts of different kinds are never merged.
+
+    >>> import numpy as np
+    >>> a = np.zeros((4, 4), bool); a[:, :3] = True
+    >>> b = np.zeros((4, 4), bool); b[:, 1:] = True
+    >>> p = [AmodalPart(0, a & ~b, a, fragments=(0,)), AmodalPart(1, b & ~a, b, fragments=(1,))]
+    >>> [m.fragments for m in merge_fragments(p, iou_threshold=0.4)]
+    [(0, 1)]
+    """
+    n = len(parts)
+    group = list(range(n))
+
+    def find(i: int) -> int:
+        while group[i] != i:
+            group[i] = group[group[i]]
+            i = group[i]
+        return i
+
+    boxes = [_bbox(p.amodal) for p in parts]
+    for i in range(n):
+        for j in range(i + 1, n):
+            if parts[i].kind != parts[j].kind or not _boxes_overlap(boxes[i], boxes[j]):
+                continue
+            if iou(parts[i].amodal, parts[j].amodal) > iou_threshold:
+                group[find(j)] = find(i)
+    members: dict[int, list[int]] = {}
+    for i in range(n):
+        members.setdefault(find(i), []).append(i)
+    merged = []
+    for root in sorted(members, key=lambda r: min(parts[m].id for m in members[r])):
+        idx = members[root]
+        if len(idx) == 1:
+            merged.append(parts[idx[0]])
+            continue
+        group_parts = [parts[m] for m in idx]
+        visible = np.logical_or.reduce([p.visible for p in group_parts])
+        amodal = np.logical_or.reduce([p.amodal for p in group_parts])
+        shapes = [p.shape for p in group_parts]
+        shape = np.logical_or.reduce(shapes) if all(s is not None for s in shapes) else None
+        fragments = tuple(sorted(f for p in group_parts for f in (p.fragments or (p.id,))))
+        merged.append(
+            replace(
+                group_parts[0],
+                id=min(p.id for p in group_parts),
+                visible=visible,
+                amodal=amodal,
+                shape=shape,
+                outline=None,
+                fragments=fragments,
+                method="merged:" + "+".join(sorted({p.method for p in group_parts})),
+            )
+        )
+    return merged
+
+
+def _bbox(mask: np.ndarray) -> tuple[int, int, int, int] | None:
+    rows = np.flatnonzero(mask.any(axis=1))
+    if rows.size == 0:
+        return None
+    cols = np.flatnonzero(mask.any(axis=0))
+    return int(rows[0]), int(rows[-1]), int(cols[0]), int(cols[-1])
+
+
+def _boxes_overlap(a, b) -> bool:
+    if a is None or b is None:
+        return False
+    return not (a[1] < b[0] or b[1] < a[0] or a[3] < b[2] or b[3] < a[2])

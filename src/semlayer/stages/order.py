@@ -1,0 +1,302 @@
+"""Step 5: layer order by the paper's integer linear programme.
+
+Variables (paper, Sec. 3.4): ``x_ij = 1`` iff part i is above part j, with ``x_ij + x_ji = 1``
+and transitivity ``x_ij + x_jk + x_ki <= 2``; coverage indicators ``y`` (reward: the extra
+region ``E_i = A_i \\ V_i`` that completion added is covered by an upper part) and ``z``
+(penalty: the visible region ``V_i`` would be hidden by an upper part); objective
+``max sum y - lambda sum z``.
+
+Two objectives share that form (:class:`semlayer.config.OrderConfig.objective`):
+
+- ``paper``: one ``y_i`` and one ``z_i`` per part with 0/1 indicators
+  ``c_ij = |E_i & F_j| > 0`` and ``d_ij = |V_i & F_j| > 0``, exactly as written.
+- ``weighted`` (default): the same ILP, but the extra and visible regions are split into
+  pixel classes by which fill regions ``F_j`` contain them, with one indicator per class
+  weighted by its pixel count. Each pixel still counts once (covering it twice earns
+  nothing more), but a part now earns in proportion to how much of its hidden area an upper
+  part explains, and a one-pixel anti-aliasing overlap no longer weighs as much as a whole
+  hidden half. With the 0/1 form, adjacent parts whose painted regions touch by a few pixels
+  get ``d_ij = 1`` both ways and many orders tie; the weighted form resolves those ties by
+  evidence.
+
+Two notes on the paper's text. It defines ``E_k = A_k \\ I``; with ``I`` the union of the
+visible masks this equals ``A_k \\ V_k`` only up to other parts' pixels, and since the extra
+region of a part is by definition what others must hide, we use ``A_k \\ V_k``. And it links
+the penalty as ``z_i <= sum_j d_ij x_ji``, which lets a maximiser set every ``z_i = 0``;
+a penalty indicator must be forced up, so we use ``z_i >= d_ij x_ji`` for every j.
+
+Both objectives are solved exactly, by scipy's HiGHS ``milp`` or by a dynamic programme
+over subsets (placing parts from the top down, the gain of a part depends only on the set
+already above it), which reaches the same optimum without importing scipy.optimize.
+A tie-break term smaller than any difference of the main objective prefers larger parts
+lower, so the result is deterministic.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from semlayer.config import OrderConfig
+from semlayer.types import AmodalPart
+
+
+@dataclass(frozen=True)
+class CoverageTerm:
+    """``weight`` is earned (or, if negative, paid) when any part in ``coverers`` is above
+    ``part``. ``coverers`` is a bitmask over part indices."""
+
+    part: int
+    coverers: int
+    weight: float
+
+
+@dataclass(frozen=True)
+class OrderProblem:
+    n: int
+    terms: tuple[CoverageTerm, ...]
+    pairwise: np.ndarray
+    """``(n, n)`` float: ``pairwise[i, j]`` is earned when i is above j (tie-break, priors)."""
+
+
+@dataclass(frozen=True)
+class OrderResult:
+    order: tuple[int, ...]
+    """Part indices bottom to top."""
+    objective: float
+    solver: str
+
+
+def fill_region(mask: np.ndarray) -> np.ndarray:
+    """The region enclosed by the outermost contour of ``mask`` (its holes filled)."""
+    from scipy import ndimage
+
+    return ndimage.binary_fill_holes(mask)
+
+
+def build_problem(
+    visible: Sequence[np.ndarray],
+    amodal: Sequence[np.ndarray],
+    *,
+    objective: str = "weighted",
+    lam: float = 1.0,
+    min_overlap: int = 0,
+    prior: np.ndarray | None = None,
+) -> OrderProblem:
+    """Coverage terms of the ordering ILP from visible and amodal painted masks.
+
+    ``min_overlap``: overlaps of at most this many pixels count as none (``paper`` form).
+    ``prior``: optional ``(n, n)`` extra reward for "i above j" (added to the tie-break).
+    """
+    if objective not in ("weighted", "paper"):
+        raise ValueError(f"objective must be 'weighted' or 'paper', got {objective!r}")
+    n = len(visible)
+    if len(amodal) != n:
+        raise ValueError(f"{n} visible masks but {len(amodal)} amodal masks")
+    fills = [fill_region(a) for a in amodal]
+    terms: list[CoverageTerm] = []
+    if n and objective == "paper":
+        for i in range(n):
+            extra = amodal[i] & ~visible[i]
+            c = d = 0
+            for j in range(n):
+                if j == i:
+                    continue
+                if int((extra & fills[j]).sum()) > min_overlap:
+                    c |= 1 << j
+                if int((visible[i] & fills[j]).sum()) > min_overlap:
+                    d |= 1 << j
+            if c:
+                terms.append(CoverageTerm(i, c, 1.0))
+            if d:
+                terms.append(CoverageTerm(i, d, -lam))
+    elif n:
+        # Signature of each pixel: which fill regions contain it.
+        code = np.zeros(visible[0].shape, dtype=np.int64)
+        for j, f in enumerate(fills):
+            code |= f.astype(np.int64) << j
+        for i in range(n):
+            others = code & ~np.int64(1 << i)
+            for region, sign in ((amodal[i] & ~visible[i], 1.0), (visible[i], -lam)):
+                sig = others[region]
+                sig = sig[sig != 0]
+                if sig.size == 0:
+                    continue
+                values, counts = np.unique(sig, return_counts=True)
+                for v, c in zip(values.tolist(), counts.tolist()):
+                    terms.append(CoverageTerm(i, int(v), sign * float(c)))
+    pairwise = _tie_break([int(a.sum()) for a in amodal])
+    if prior is not None:
+        pairwise = pairwise + np.asarray(prior, dtype=np.float64)
+    return OrderProblem(n, tuple(terms), pairwise)
+
+
+def _tie_break(areas: Sequence[int]) -> np.ndarray:
+    """Reward below 0.5 in total for putting smaller parts above larger ones."""
+    n = len(areas)
+    t = np.zeros((n, n))
+    if n < 2:
+        return t
+    eps = 0.4 / (n * (n - 1) / 2)
+    for i in range(n):
+        for j in range(n):
+            if i != j and (areas[i], j) < (areas[j], i):
+                t[i, j] = eps
+    return t
+
+
+def solve(problem: OrderProblem, *, solver: str = "auto", dp_max_parts: int = 14) -> OrderResult:
+    """Solve the ordering ILP exactly."""
+    if solver not in ("auto", "milp", "dp"):
+        raise ValueError(f"solver must be 'auto', 'milp' or 'dp', got {solver!r}")
+    if problem.n <= 1:
+        return OrderResult(tuple(range(problem.n)), 0.0, "trivial")
+    if solver == "dp" or (solver == "auto" and problem.n <= dp_max_parts):
+        if problem.n > 22:
+            raise ValueError(f"the dp solver handles at most 22 parts, got {problem.n}")
+        return _solve_dp(problem)
+    return _solve_milp(problem)
+
+
+def objective_value(problem: OrderProblem, order: Sequence[int]) -> float:
+    """The objective of the permutation ``order`` (bottom to top)."""
+    rank = {p: r for r, p in enumerate(order)}
+    total = 0.0
+    for t in problem.terms:
+        if any((t.coverers >> j) & 1 and rank[j] > rank[t.part] for j in range(problem.n)):
+            total += t.weight
+    for i in range(problem.n):
+        for j in range(problem.n):
+            if i != j and rank[i] > rank[j]:
+                total += problem.pairwise[i, j]
+    return total
+
+
+def _gains(problem: OrderProblem) -> np.ndarray:
+    """``gain[i, S]``: what part i earns when placed directly below the set S."""
+    n = problem.n
+    subsets = np.arange(1 << n, dtype=np.int64)
+    gain = np.zeros((n, 1 << n))
+    for t in problem.terms:
+        gain[t.part] += t.weight * ((subsets & t.coverers) != 0)
+    for i in range(n):
+        for j in range(n):
+            if i != j and problem.pairwise[j, i]:
+                gain[i] += problem.pairwise[j, i] * ((subsets >> j) & 1)
+    return gain
+
+
+def _solve_dp(problem: OrderProblem) -> OrderResult:
+    n = problem.n
+    gain = _gains(problem)
+    full = (1 << n) - 1
+    subsets = np.arange(1 << n, dtype=np.int64)
+    popcount = np.zeros(1 << n, dtype=np.int64)
+    for j in range(n):
+        popcount += (subsets >> j) & 1
+    best = np.full(1 << n, -np.inf)
+    best[0] = 0.0
+    last = np.full(1 << n, -1, dtype=np.int64)  # the part placed lowest within the set
+    for size in range(1, n + 1):
+        layer = subsets[popcount == size]
+        layer_best = np.full(layer.size, -np.inf)
+        layer_last = np.full(layer.size, -1, dtype=np.int64)
+        for i in range(n):
+            has = ((layer >> i) & 1).astype(bool)
+            rest = layer[has] ^ (1 << i)
+            cand = best[rest] + gain[i, rest]
+            idx = np.nonzero(has)[0]
+            better = cand > layer_best[idx] + 1e-12
+            layer_best[idx[better]] = cand[better]
+            layer_last[idx[better]] = i
+        best[layer] = layer_best
+        last[layer] = layer_last
+    order = []
+    s = full
+    while s:
+        i = int(last[s])
+        order.append(i)
+        s ^= 1 << i
+    # ``order`` was built from the bottom up: the last part placed (lowest) comes first.
+    return OrderResult(tuple(order), float(best[full]), "dp")
+
+
+def _solve_milp(problem: OrderProblem) -> OrderResult:
+    from scipy.optimize import Bounds, LinearConstraint, milp
+    from scipy.sparse import coo_matrix
+
+    n = problem.n
+    pairs = [(i, j) for i in range(n) for j in range(n) if i != j]
+    xi = {p: k for k, p in enumerate(pairs)}
+    nx = len(pairs)
+    nv = nx + len(problem.terms)
+    c = np.zeros(nv)
+    for (i, j), k in xi.items():
+        c[k] = -problem.pairwise[i, j]
+    rows: list[int] = []
+    cols: list[int] = []
+    vals: list[float] = []
+    lo: list[float] = []
+    hi: list[float] = []
+
+    def add_row(entries: list[tuple[int, float]], lower: float, upper: float) -> None:
+        r = len(lo)
+        for col, v in entries:
+            rows.append(r)
+            cols.append(col)
+            vals.append(v)
+        lo.append(lower)
+        hi.append(upper)
+
+    for i in range(n):
+        for j in range(i + 1, n):
+            add_row([(xi[i, j], 1.0), (xi[j, i], 1.0)], 1.0, 1.0)
+    # Transitivity: with x_ij + x_ji = 1, the rotations of a cycle give the same row, so
+    # each of the two cyclic orientations of a triple is written once.
+    for i in range(n):
+        for j in range(i + 1, n):
+            for k in range(j + 1, n):
+                add_row([(xi[i, j], 1.0), (xi[j, k], 1.0), (xi[k, i], 1.0)], -np.inf, 2.0)
+                add_row([(xi[i, k], 1.0), (xi[k, j], 1.0), (xi[j, i], 1.0)], -np.inf, 2.0)
+    for t_idx, t in enumerate(problem.terms):
+        v = nx + t_idx
+        c[v] = -t.weight
+        members = [j for j in range(n) if (t.coverers >> j) & 1]
+        if t.weight > 0:  # y <= sum_j x_j,part
+            add_row([(v, 1.0)] + [(xi[j, t.part], -1.0) for j in members], -np.inf, 0.0)
+        else:  # z >= x_j,part for every coverer j
+            for j in members:
+                add_row([(v, 1.0), (xi[j, t.part], -1.0)], 0.0, np.inf)
+    a = coo_matrix((vals, (rows, cols)), shape=(len(lo), nv)).tocsr()
+    res = milp(
+        c,
+        constraints=LinearConstraint(a, np.array(lo), np.array(hi)),
+        integrality=np.ones(nv),
+        bounds=Bounds(0, 1),
+    )
+    if res.x is None:
+        raise RuntimeError(f"ordering ILP failed: {res.message}")
+    x = np.round(res.x[:nx]).astype(int)
+    above = np.zeros(n, dtype=int)
+    for (i, j), k in xi.items():
+        above[i] += x[k]
+    order = tuple(int(i) for i in np.argsort(above, kind="stable"))
+    return OrderResult(order, float(-res.fun), "milp")
+
+
+def order_layers(
+    parts: Sequence[AmodalPart], *, config: OrderConfig | None = None, prior: np.ndarray | None = None
+) -> OrderResult:
+    """Order completed parts bottom to top with the configured ILP objective and solver."""
+    config = config or OrderConfig()
+    problem = build_problem(
+        [p.visible for p in parts],
+        [p.amodal for p in parts],
+        objective=config.objective,
+        lam=config.lam,
+        min_overlap=config.min_overlap,
+        prior=prior,
+    )
+    return solve(problem, solver=config.solver, dp_max_parts=config.dp_max_parts)

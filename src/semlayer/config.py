@@ -48,6 +48,9 @@ class OrderConfig:
     """``milp``: scipy's HiGHS; ``dp``: exact dynamic programme over subsets (same optimum,
     no scipy.optimize import); ``auto``: dp up to ``dp_max_parts`` parts, else milp."""
     dp_max_parts: int = 14
+    evidence_weight: float = 10.0
+    """Reward, in units of ``stroke_width ** 2`` pixels, per unit of the completion
+    backend's depth evidence (:attr:`semlayer.types.AmodalPart.above`); 0 ignores it."""
     min_overlap: int = 8
     """Overlaps of at most this many pixels count as none in the ``paper`` objective's 0/1
     indicators (anti-aliasing makes touching parts overlap by a few pixels)."""

@@ -69,7 +69,9 @@ def decompose(source: str | Path | bytes, *, config: PipelineConfig | None = Non
 
     # 5. Order the layers with the ILP.
     with _timed(timings, "order"):
-        result = order_layers(merged, config=config.order)
+        result = order_layers(
+            merged, config=config.order, stroke_width=drawing.stroke_width, ink=drawing.ink
+        )
         stack = [merged[i] for i in result.order]
 
     # 6. Vectorize each completed part in the input's coordinates.

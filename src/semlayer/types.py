@@ -115,6 +115,9 @@ class AmodalPart:
     parts, open polylines for open strokes."""
     method: str = ""
     """How the completion was made (e.g. ``"visible"``, ``"enclosed"``, ``"ellipse"``)."""
+    above: dict[int, float] = field(default_factory=dict)
+    """Depth evidence a completion backend saw (T-junctions, say): part id -> weight of
+    the evidence that this part lies above that one. The order stage adds it to the ILP."""
 
     @property
     def visible_area(self) -> int:

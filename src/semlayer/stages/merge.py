@@ -60,6 +60,10 @@ def merge_fragments(parts: Sequence[AmodalPart], *, iou_threshold: float = 0.7) 
         shapes = [p.shape for p in group_parts]
         shape = np.logical_or.reduce(shapes) if all(s is not None for s in shapes) else None
         fragments = tuple(sorted(f for p in group_parts for f in (p.fragments or (p.id,))))
+        above: dict[int, float] = {}
+        for p in group_parts:
+            for other, weight in p.above.items():
+                above[other] = above.get(other, 0.0) + weight
         merged.append(
             replace(
                 group_parts[0],
@@ -69,6 +73,7 @@ def merge_fragments(parts: Sequence[AmodalPart], *, iou_threshold: float = 0.7) 
                 shape=shape,
                 outline=None,
                 fragments=fragments,
+                above=above,
                 method="merged:" + "+".join(sorted({p.method for p in group_parts})),
             )
         )

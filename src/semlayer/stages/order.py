@@ -84,12 +84,23 @@ def build_problem(
     lam: float = 1.0,
     min_overlap: int = 0,
     prior: np.ndarray | None = None,
+    penalty_regions: Sequence[np.ndarray] | None = None,
+    ink: np.ndarray | None = None,
 ) -> OrderProblem:
     """Coverage terms of the ordering ILP from visible and amodal painted masks.
 
     ``min_overlap``: overlaps of at most this many pixels count as none (``paper`` form).
     ``prior``: optional ``(n, n)`` extra reward for "i above j" (added to the tie-break).
+    ``penalty_regions``: the part of each visible mask that no upper part may cover
+    (default: the visible masks). See :func:`visible_cores`.
+    ``ink``: when given, extra regions leave out ink pixels: a part's painted region always
+    overlaps its neighbours' along the stroke they share (each holds the half stroke on its
+    side), whatever the order, while hidden geometry lies under an upper part's face.
     """
+    extras = [a & ~v for a, v in zip(amodal, visible)]
+    if ink is not None:
+        extras = [e & ~ink for e in extras]
+    penalty = list(penalty_regions) if penalty_regions is not None else list(visible)
     if objective not in ("weighted", "paper"):
         raise ValueError(f"objective must be 'weighted' or 'paper', got {objective!r}")
     n = len(visible)
@@ -99,14 +110,14 @@ def build_problem(
     terms: list[CoverageTerm] = []
     if n and objective == "paper":
         for i in range(n):
-            extra = amodal[i] & ~visible[i]
+            extra = extras[i]
             c = d = 0
             for j in range(n):
                 if j == i:
                     continue
                 if int((extra & fills[j]).sum()) > min_overlap:
                     c |= 1 << j
-                if int((visible[i] & fills[j]).sum()) > min_overlap:
+                if int((penalty[i] & fills[j]).sum()) > min_overlap:
                     d |= 1 << j
             if c:
                 terms.append(CoverageTerm(i, c, 1.0))
@@ -119,7 +130,7 @@ def build_problem(
             code |= f.astype(np.int64) << j
         for i in range(n):
             others = code & ~np.int64(1 << i)
-            for region, sign in ((amodal[i] & ~visible[i], 1.0), (visible[i], -lam)):
+            for region, sign in ((extras[i], 1.0), (penalty[i], -lam)):
                 sig = others[region]
                 sig = sig[sig != 0]
                 if sig.size == 0:
@@ -131,6 +142,44 @@ def build_problem(
     if prior is not None:
         pairwise = pairwise + np.asarray(prior, dtype=np.float64)
     return OrderProblem(n, tuple(terms), pairwise)
+
+
+def depth_evidence(parts: Sequence[AmodalPart]) -> np.ndarray:
+    """``(n, n)``: evidence that part i is above part j, from the parts' ``above`` maps
+    (ids of merged fragments resolve to the part that holds them)."""
+    n = len(parts)
+    index: dict[int, int] = {}
+    for k, p in enumerate(parts):
+        for f in p.fragments or (p.id,):
+            index[f] = k
+        index.setdefault(p.id, k)
+    out = np.zeros((n, n))
+    for k, p in enumerate(parts):
+        for other, weight in p.above.items():
+            j = index.get(other)
+            if j is not None and j != k:
+                out[k, j] += weight
+    return out
+
+
+def visible_cores(visible: Sequence[np.ndarray], stroke_width: float) -> list[np.ndarray]:
+    """Visible masks without the band of half a stroke width (plus a pixel) at their edge.
+
+    Segmentation gives each stroke pixel to its nearest face, so a part's visible mask
+    holds the inner half of the stroke of a part drawn over it; that band lies inside the
+    upper part's painted region whatever the order, and counting it as "hidden visible
+    area" penalises the right order as much as the wrong one. Parts thinner than the band
+    keep their skeleton-near core (eroded by half a stroke width less a pixel).
+    """
+    from semlayer.backends.classical.masks import erode
+
+    cores = []
+    for v in visible:
+        core = erode(v, stroke_width / 2.0 + 1.0)
+        if core.sum() < 0.05 * v.sum():
+            core = erode(v, max(0.0, stroke_width / 2.0 - 1.0))
+        cores.append(core)
+    return cores
 
 
 def _tie_break(areas: Sequence[int]) -> np.ndarray:
@@ -287,16 +336,33 @@ def _solve_milp(problem: OrderProblem) -> OrderResult:
 
 
 def order_layers(
-    parts: Sequence[AmodalPart], *, config: OrderConfig | None = None, prior: np.ndarray | None = None
+    parts: Sequence[AmodalPart],
+    *,
+    config: OrderConfig | None = None,
+    stroke_width: float | None = None,
+    ink: np.ndarray | None = None,
+    prior: np.ndarray | None = None,
 ) -> OrderResult:
-    """Order completed parts bottom to top with the configured ILP objective and solver."""
+    """Order completed parts bottom to top with the configured ILP objective and solver.
+
+    ``stroke_width`` (pixels): when given, the visibility penalty uses the visible masks'
+    cores (:func:`visible_cores`) instead of the whole masks. ``ink``: when given, the
+    reward counts hidden area off the ink only (see :func:`build_problem`).
+    """
     config = config or OrderConfig()
+    visible = [p.visible for p in parts]
+    evidence = depth_evidence(parts)
+    if evidence.any() and config.evidence_weight > 0:
+        scale = config.evidence_weight * (stroke_width or 1.0) ** 2
+        prior = scale * evidence if prior is None else prior + scale * evidence
     problem = build_problem(
-        [p.visible for p in parts],
+        visible,
         [p.amodal for p in parts],
         objective=config.objective,
         lam=config.lam,
         min_overlap=config.min_overlap,
         prior=prior,
+        penalty_regions=visible_cores(visible, stroke_width) if stroke_width else None,
+        ink=ink,
     )
     return solve(problem, solver=config.solver, dp_max_parts=config.dp_max_parts)

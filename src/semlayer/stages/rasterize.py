@@ -59,28 +59,78 @@ def resample_bitmap(image: np.ndarray, canvas: Canvas) -> np.ndarray:
     return np.clip(out, 0.0, 1.0)
 
 
-def estimate_stroke_width(ink: np.ndarray, coverage: np.ndarray | None = None) -> float:
-    """Typical stroke width of a line drawing, in pixels: ink area over centre-line length.
+def estimate_stroke_width(ink: np.ndarray, coverage: np.ndarray | None = None, *, samples: int = 240) -> float:
+    """Typical stroke width of a line drawing, in pixels (sub-pixel accurate).
 
-    The centre line is the ink's skeleton. Its length is taken between two pixel-grid
-    estimates that bracket it (skeleton pixel count, which over-counts diagonal runs' width,
-    and the sum of 4- and 8-neighbour steps, which over-counts their length); the harmonic
-    mean of the two width estimates is within about 2% on strokes of 2 to 14 px.
+    At points of the ink's skeleton away from junctions and ends, the anti-aliased coverage
+    is integrated along the normal across the stroke: for an area-sampled rendering that
+    integral is the stroke's width. The median over the samples is returned (thick blobs,
+    whose cross-sections do not end within three stroke widths, are left out).
+
+    >>> import numpy as np
+    >>> ink = np.zeros((40, 40), bool); ink[10:30, 18:24] = True
+    >>> round(estimate_stroke_width(ink, ink.astype(np.float32)), 1)
+    6.0
     """
+    from scipy import ndimage
     from skimage.morphology import skeletonize
 
     if not ink.any():
         return 0.0
+    cov = ink.astype(np.float32) if coverage is None else coverage.astype(np.float32)
     skel = skeletonize(ink)
-    s = skel.astype(np.uint8)
-    count = float(s.sum())
-    if count < 2:
+    ys, xs = np.nonzero(skel)
+    if ys.size < 3:
         return float(max(1.0, np.sqrt(ink.sum())))
-    straight = float((s[:, 1:] & s[:, :-1]).sum() + (s[1:, :] & s[:-1, :]).sum())
-    diagonal = float((s[1:, 1:] & s[:-1, :-1]).sum() + (s[1:, :-1] & s[:-1, 1:]).sum())
-    steps = max(straight + diagonal * np.sqrt(2.0), 1.0)
-    area = float(coverage.sum()) if coverage is not None else float(ink.sum())
-    return 2.0 / (count / area + steps / area)
+    s = skel.astype(np.int32)
+    neighbours = ndimage.convolve(s, np.ones((3, 3), np.int32), mode="constant") - s
+    keep = neighbours[ys, xs] == 2
+    if keep.sum() >= 8:
+        ys, xs = ys[keep], xs[keep]
+    if ys.size > samples:
+        pick = np.linspace(0, ys.size - 1, samples).astype(int)
+        ys, xs = ys[pick], xs[pick]
+    # Local skeleton direction by PCA over a 7 x 7 window (closed-form 2 x 2 eigenvector).
+    h, w = ink.shape
+    dy, dx = np.mgrid[-3:4, -3:4]
+    dy, dx = dy.ravel(), dx.ravel()
+    py = np.clip(ys[:, None] + dy[None, :], 0, h - 1)
+    px = np.clip(xs[:, None] + dx[None, :], 0, w - 1)
+    wgt = skel[py, px].astype(np.float64)
+    cnt = wgt.sum(axis=1)
+    mx = (wgt * dx).sum(axis=1) / cnt
+    my = (wgt * dy).sum(axis=1) / cnt
+    sxx = (wgt * dx * dx).sum(axis=1) / cnt - mx * mx
+    syy = (wgt * dy * dy).sum(axis=1) / cnt - my * my
+    sxy = (wgt * dx * dy).sum(axis=1) / cnt - mx * my
+    angle = 0.5 * np.arctan2(2 * sxy, sxx - syy)  # major axis = stroke direction
+    normals = np.stack([-np.sin(angle), np.cos(angle)], axis=1)
+    ok_dir = cnt >= 3
+    ys, xs, normals = ys[ok_dir], xs[ok_dir], normals[ok_dir]
+    if ys.size == 0:
+        return float(max(1.0, 2.0 * np.sqrt(ink.sum() / np.pi)))
+    radius = 0.5 * float(cov.sum()) / max(1.0, float(skel.sum()))
+    step = 0.25
+    reach = 3.0 * radius + 3.0
+    ts = np.arange(-reach, reach + 1e-9, step)
+    qx = xs[:, None] + ts[None, :] * normals[:, 0:1]
+    qy = ys[:, None] + ts[None, :] * normals[:, 1:2]
+    vals = ndimage.map_coordinates(cov, [qy.ravel(), qx.ravel()], order=1, mode="constant").reshape(qx.shape)
+    centre = ts.size // 2
+    low = vals < 0.02
+    left = low[:, :centre][:, ::-1]
+    right = low[:, centre:]
+    has_left = left.any(axis=1)
+    has_right = right.any(axis=1)
+    li = centre - 1 - left.argmax(axis=1)
+    ri = centre + right.argmax(axis=1)
+    ok = has_left & has_right
+    if not ok.any():
+        return float(2.0 * radius)
+    idx = np.arange(ts.size)[None, :]
+    inside = (idx >= li[:, None]) & (idx <= ri[:, None])
+    widths = (vals * inside).sum(axis=1) * step
+    return float(np.median(widths[ok]))
 
 
 def rasterize(source: SourceIcon, *, config: RasterConfig | None = None) -> Drawing:

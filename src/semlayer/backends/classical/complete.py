@@ -1,0 +1,674 @@
+"""Classical amodal completion: T-junctions give the order, contour continuation the shape.
+
+For each closed part the centre line of its visible outline is the boundary of its face
+grown by half a stroke width. Walking along it, the part on the far side of the stroke is
+read off the segmentation:
+
+1. **Junction cues.** Where that neighbour changes, the outline either passes smoothly
+   (this part owns the stroke on both sides: it is above both neighbours) or turns a
+   corner (its own outline ends at a T-junction: the neighbour whose stroke continues is
+   above it). A part whose outline borders a single other part all round lies inside it
+   and is above it. The votes give a provisional order (the same exact solver as the
+   layer-order ILP, with the votes as pairwise rewards).
+2. **Own and hidden spans.** Spans of the outline that border an upper part are the
+   upper part's stroke: this part continues underneath. The visible spans are kept.
+3. **Continuation.** Each hidden span is bridged from the end of one visible span to the
+   start of another: a G1 cubic (or, between two straight ends, the corner where their
+   lines meet). Ends of different fragments of one object may be joined: all exits are
+   matched to all entries by minimum bending energy (the good-continuation cue), so an
+   object cut in two by an occluder comes back as one part.
+4. **Shape priors.** When the visible outline is an ellipse (a circle, most often), the
+   ellipse is the completion.
+5. **Constraint.** A completion only grows into area the upper parts cover.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from semlayer.backends.classical import shapes as geo
+from semlayer.backends.classical.assign import min_cost_assignment
+from semlayer.backends.classical.masks import bbox, dilate, erode
+from semlayer.types import AmodalPart, Drawing, VisiblePart
+
+
+@dataclass
+class _Contour:
+    part: int
+    pts: np.ndarray  # (N, 2), positive signed area, first vertex at a run boundary
+    s: np.ndarray  # (N + 1,) cumulative arc length, s[N] = perimeter
+    runs: list[tuple[int, int, int]] = field(default_factory=list)  # (start, end, label)
+    holes: bool = False
+
+
+@dataclass
+class _End:
+    part: int
+    block: int  # index of the own block it ends or starts
+    pos: np.ndarray
+    tan: np.ndarray  # unit, pointing along the contour direction
+    straight: bool
+    curvature: float
+    index: int  # vertex index in the contour
+    occluders: frozenset[int]
+
+
+@dataclass(frozen=True)
+class ClassicalCompleter:
+    smooth_angle: float = 25.0
+    """Degrees: a label change where the outline turns less than this passes smoothly."""
+    corner_angle: float = 40.0
+    """Degrees: a convex turn above this at a label change is a T-junction corner."""
+    min_run: float = 0.6
+    """Label runs shorter than ``min_run * w`` along the outline are noise."""
+    trim: float = 1.0
+    """Visible spans are cut back by ``trim * w`` at hidden spans (the junction corner)."""
+    tangent_window: float = 2.5
+    """Tangents at span ends are measured over ``tangent_window * w``."""
+    merge_cost: float = 0.75
+    """Extra cost of joining two different fragments (prefers closing a fragment alone)."""
+    ellipse_tolerance: float = 0.09
+    """Ellipse prior: max distance of visible outline points, as a share of ``w`` (plus 0.7 px)."""
+    use_ellipse: bool = True
+    use_corners: bool = True
+
+    def complete(self, drawing: Drawing, parts: Sequence[VisiblePart]) -> list[AmodalPart]:
+        w = float(drawing.stroke_width)
+        shape = drawing.shape
+        n = len(parts)
+        part_map = np.full(shape, -1, dtype=np.int64)
+        for i, p in enumerate(parts):
+            part_map[p.mask] = i
+
+        # 1. Outline centre lines and the neighbour across the stroke at every vertex.
+        contours: dict[int, _Contour] = {}
+        white = ~drawing.ink
+        for i, p in enumerate(parts):
+            if p.kind != "closed":
+                continue
+            face = p.face if p.face is not None else (p.mask & white)
+            c = self._contour(i, face, part_map, drawing.coverage, white, w)
+            if c is not None:
+                contours[i] = c
+
+        # 2. Junction votes -> provisional order.
+        votes = np.zeros((n, n))
+        for c in contours.values():
+            self._vote(c, votes, w)
+        rank = self._provisional_rank(parts, votes)
+
+        # 3. Visible spans, hidden spans and their ends.
+        exits: list[_End] = []
+        entries: list[_End] = []
+        blocks: dict[tuple[int, int], tuple[int, int]] = {}  # (part, block) -> (entry idx, exit idx)
+        for i, c in contours.items():
+            self._ends(c, rank, w, exits, entries, blocks)
+
+        # 4. Match exits to entries (good continuation), assemble completed outlines.
+        # A bridge may run over upper parts and over the part's own stroke (the ink within
+        # one stroke width of its face: the nearest-face split gives half of it to the
+        # neighbour, but it is this part's outline).
+        ranks = rank_map(part_map, rank)
+        ink = drawing.ink
+        own_ink = {
+            i: dilate(parts[i].face if parts[i].face is not None else parts[i].mask, w + 0.5) & ink
+            for i in contours
+        }
+        room: dict[tuple[int, int], np.ndarray] = {}
+        pairs = {(e.part, f.part) for e in exits for f in entries if e.part == f.part or e.occluders & f.occluders}
+        for k, m in pairs:
+            if (m, k) in room:
+                continue
+            top = max(rank[k], rank[m])
+            room[(k, m)] = (ranks > top) | own_ink[k] | own_ink[m]
+        objects = self._assemble(contours, exits, entries, blocks, room, w)
+
+        # 5. Shapes, priors, constraint -> amodal masks.
+        done: set[int] = set()
+        out: list[AmodalPart] = []
+        for members, rings, own_pts in objects:
+            done.update(members)
+            top = max(rank[m] for m in members)
+            region = (ranks > top) | np.logical_or.reduce([own_ink[m] for m in members])
+            out.append(self._build(parts, members, rings, own_pts, contours, region, w, shape))
+        for i, p in enumerate(parts):
+            if i in done:
+                continue
+            if i in contours:
+                region = (ranks > rank[i]) | own_ink[i]
+                out.append(self._build(parts, [i], [contours[i].pts], None, contours, region, w, shape))
+            else:
+                out.append(
+                    AmodalPart(
+                        id=p.id, visible=p.mask, amodal=p.mask.copy(), kind=p.kind,
+                        fragments=(p.id,), method="visible",
+                    )
+                )
+        # The junction votes travel with the parts as depth evidence for the order stage.
+        index = {p.id: i for i, p in enumerate(parts)}
+        result = []
+        for a in out:
+            rows = [index[f] for f in a.fragments]
+            above: dict[int, float] = {}
+            for j in range(n):
+                if j in rows:
+                    continue
+                net = float(votes[rows, j].sum() - votes[j, rows].sum())
+                if net > 0:
+                    above[parts[j].id] = net
+            result.append(replace(a, above=above))
+        result.sort(key=lambda a: a.id)
+        return result
+
+    # -- 1 ---------------------------------------------------------------------------
+    def _contour(
+        self, i: int, face: np.ndarray, part_map: np.ndarray, coverage: np.ndarray, white: np.ndarray, w: float
+    ) -> _Contour | None:
+        """The centre line of the stroke around ``face``: the face's sub-pixel boundary (the
+        0.5 level of the ink coverage) offset outward by half the stroke width."""
+        from skimage.measure import find_contours
+
+        if not face.any():
+            return None
+        margin = int(math.ceil(w)) + 4
+        box = bbox(face, margin)
+        field_ = coverage[box].astype(np.float64)
+        field_[white[box] & ~face[box]] = 1.0
+        field_ = np.pad(field_, 1, constant_values=1.0)
+        found = find_contours(field_, 0.5)
+        rings = []
+        for cc in found:
+            if len(cc) < 4:
+                continue
+            ring = np.stack([cc[:, 1] - 1 + box[1].start + 0.5, cc[:, 0] - 1 + box[0].start + 0.5], axis=1)
+            if np.allclose(ring[0], ring[-1]):
+                ring = ring[:-1]
+            if len(ring) >= 3:
+                rings.append(ring)
+        if not rings:
+            return None
+        areas = [abs(geo.signed_area(r)) for r in rings]
+        edge = rings[int(np.argmax(areas))]
+        if geo.signed_area(edge) < 0:
+            edge = edge[::-1]
+        holes = sum(1 for a in areas if a > 2.0) > 1
+        edge = geo.resample_closed(edge, 0.75)
+        outer = geo.offset_closed(edge, w / 2.0)
+        if len(outer) < 8:
+            return None
+        outer = geo.resample_closed(outer, 1.0)
+        labels = self._labels(i, outer, part_map, w)
+        runs = _runs(labels, outer, self.min_run * w)
+        if runs and runs[0][0] != 0:
+            shift = runs[0][0]
+            outer = np.roll(outer, -shift, axis=0)
+            runs = [((a - shift) % len(outer), (b - shift) % len(outer) or len(outer), lab) for a, b, lab in runs]
+            runs = _normalise_runs(runs, len(outer))
+        pts = np.vstack([outer, outer[:1]])
+        s = geo.arc_length(pts, closed=False)
+        return _Contour(part=i, pts=outer, s=s, runs=runs, holes=holes)
+
+    @staticmethod
+    def _labels(i: int, ring: np.ndarray, part_map: np.ndarray, w: float) -> np.ndarray:
+        t = geo.tangents_closed(ring, 2)
+        normal = np.stack([t[:, 1], -t[:, 0]], axis=1)  # outward for positive area
+        h, wd = part_map.shape
+        votes = []
+        for d in (max(0.75, 0.2 * w), max(1.25, 0.4 * w)):
+            q = ring + normal * d
+            cols = np.clip(np.floor(q[:, 0]).astype(int), 0, wd - 1)
+            rows = np.clip(np.floor(q[:, 1]).astype(int), 0, h - 1)
+            votes.append(part_map[rows, cols])
+        lab = np.where(votes[0] == votes[1], votes[0], np.maximum(votes[0], votes[1]))
+        lab = np.where(lab == i, -1, lab)
+        return lab
+
+    # -- 2 ---------------------------------------------------------------------------
+    def _vote(self, c: _Contour, votes: np.ndarray, w: float) -> None:
+        i = c.part
+        runs = c.runs
+        if len(runs) == 1:
+            lab = runs[0][2]
+            if lab >= 0:  # enclosed by a single part: lies on top of it
+                votes[i, lab] += 3.0
+            return
+        if all(lab >= 0 for _, _, lab in runs):
+            # Surrounded by other parts (no background on its outline): it most likely lies
+            # on the part it borders most, the rest being parts above both.
+            share: dict[int, float] = {}
+            for start, end, lab in runs:
+                share[lab] = share.get(lab, 0.0) + c.s[end] - c.s[start]
+            best = max(share, key=share.get)
+            votes[i, best] += 3.0 * share[best] / c.s[-1]
+        theta = _tangent_angles(c.pts)
+        n = len(c.pts)
+        total = c.s[-1]
+        l1 = 1.0 * w
+        l2 = l1 + max(2.0 * w, 8.0)
+        for r, (start, end, lab) in enumerate(runs):
+            prev = runs[r - 1]
+            a, b = prev[2], lab
+            tau = _turn_at(c, theta, start, prev, (start, end, lab), l1, l2, total, n)
+            if tau is None:
+                continue
+            deg = math.degrees(tau)
+            if abs(deg) < self.smooth_angle:
+                conf = 1.0 - abs(deg) / self.smooth_angle
+                for other in (a, b):
+                    if other >= 0:
+                        votes[i, other] += 0.5 + 0.5 * conf
+            elif deg > self.corner_angle:
+                conf = min(1.0, (deg - self.corner_angle) / 30.0 + 0.5)
+                if a < 0 <= b:
+                    votes[b, i] += conf
+                elif b < 0 <= a:
+                    votes[a, i] += conf
+
+    @staticmethod
+    def _provisional_rank(parts: Sequence[VisiblePart], votes: np.ndarray) -> np.ndarray:
+        from semlayer.stages.order import OrderProblem, _tie_break, solve
+
+        n = len(parts)
+        areas = [int(p.mask.sum()) for p in parts]
+        pairwise = votes + _tie_break(areas)
+        if n > 14:
+            # Greedy for very many parts: sort by net votes, ties by area.
+            net = votes.sum(axis=1) - votes.sum(axis=0)
+            order = sorted(range(n), key=lambda k: (net[k], -areas[k]))
+        else:
+            order = list(solve(OrderProblem(n, (), pairwise), solver="dp").order)
+        rank = np.zeros(n, dtype=np.int64)
+        for r, k in enumerate(order):
+            rank[k] = r
+        return rank
+
+    # -- 3 ---------------------------------------------------------------------------
+    def _ends(self, c, rank, w, exits, entries, blocks) -> None:
+        i = c.part
+        n = len(c.pts)
+        hidden = [lab >= 0 and rank[lab] > rank[i] for _, _, lab in c.runs]
+        if not any(hidden) or all(hidden):
+            return
+        # Own blocks: maximal runs of consecutive non-hidden runs (cyclic).
+        k = len(c.runs)
+        first = next(r for r in range(k) if hidden[r] and not hidden[(r + 1) % k])
+        order = [(first + 1 + t) % k for t in range(k)]
+        own_blocks: list[list[int]] = []
+        occl_after: list[set[int]] = []
+        current: list[int] = []
+        for r in order:
+            if not hidden[r]:
+                current.append(r)
+            else:
+                if current:
+                    own_blocks.append(current)
+                    occl_after.append(set())
+                    current = []
+                occl_after[-1].add(c.runs[r][2])
+        if current:
+            own_blocks.append(current)
+            occl_after.append(set())
+        theta = _tangent_angles(c.pts)
+        for b, runs_idx in enumerate(own_blocks):
+            start = c.runs[runs_idx[0]][0]
+            end = c.runs[runs_idx[-1]][1]
+            length = (c.s[end] - c.s[start]) if end > start else (c.s[-1] - c.s[start] + c.s[end])
+            trim = min(self.trim * w, 0.3 * length)
+            win = min(self.tangent_window * w, 0.5 * length)
+            i_entry = _index_at(c, start, trim)
+            i_exit = _index_at(c, end, -trim)
+            t_entry, straight_in, k_in = _direction(c, theta, i_entry, win)
+            t_exit, straight_out, k_out = _direction(c, theta, i_exit, -win)
+            occ_before = occl_after[b - 1]
+            occ_after = occl_after[b]
+            entries.append(_End(i, b, c.pts[i_entry].copy(), t_entry, straight_in, k_in, i_entry, frozenset(occ_before)))
+            exits.append(_End(i, b, c.pts[i_exit].copy(), t_exit, straight_out, k_out, i_exit, frozenset(occ_after)))
+            blocks[(i, b)] = (len(entries) - 1, len(exits) - 1)
+
+    # -- 4 ---------------------------------------------------------------------------
+    def _assemble(self, contours, exits, entries, blocks, room, w):
+        """Match exits to entries and follow the links into closed outlines.
+
+        ``room[(k, m)]``: where a bridge from part k to part m may run (upper parts' area
+        and the two parts' own ink). A bridge that leaves it is not used; a span that
+        no bridge can close keeps its visible outline (the hidden span of the contour,
+        which runs along the occluder's stroke: no completion there, but nothing wrong
+        drawn either).
+        """
+        ne = len(exits)
+        if ne == 0:
+            return []
+        cost = np.full((ne, ne), np.inf)
+        links: dict[tuple[int, int], np.ndarray] = {}
+        for a, e in enumerate(exits):
+            natural = _next_entry(e, blocks)
+            for b, f in enumerate(entries):
+                if e.part != f.part and not (e.occluders & f.occluders):
+                    continue
+                key = (e.part, f.part) if (e.part, f.part) in room else (f.part, e.part)
+                pts, bend = self._bridge(e, f, w)
+                if _inside_fraction(pts[1:-1], room[key], w) >= 0.97:
+                    value = bend + (self.merge_cost if e.part != f.part else 0.0)
+                    cost[a, b] = value
+                    links[(a, b)] = pts[1:-1]
+                elif b == natural:
+                    cost[a, b] = 8.0 + bend * 0.0
+                    links[(a, b)] = _span(contours[e.part], e.index, f.index)[1:-1]
+            if not np.isfinite(cost[a]).any():
+                b = natural
+                cost[a, b] = 8.0
+                links[(a, b)] = _span(contours[e.part], e.index, entries[b].index)[1:-1]
+        match = min_cost_assignment(cost)
+        visited: set[tuple[int, int]] = set()
+        cycles = []
+        for key in sorted(blocks):
+            if key in visited:
+                continue
+            pieces = []
+            members = []
+            own = []
+            cur = key
+            while cur not in visited:
+                visited.add(cur)
+                part, _ = cur
+                i_in, i_out = blocks[cur]
+                seg = _span(contours[part], entries[i_in].index, exits[i_out].index)
+                pieces.append(seg)
+                own.append(seg)
+                members.append(part)
+                b = int(match[i_out])
+                if (i_out, b) not in links:
+                    b = _next_entry(exits[i_out], blocks)
+                    links[(i_out, b)] = _span(contours[part], exits[i_out].index, entries[b].index)[1:-1]
+                pieces.append(links[(i_out, b)])
+                cur = (entries[b].part, entries[b].block)
+            ring = np.vstack([p for p in pieces if len(p)])
+            cycles.append((set(members), ring, np.vstack(own)))
+        # Parts sharing a cycle are one object.
+        groups: list[tuple[set[int], list[np.ndarray], list[np.ndarray]]] = []
+        for members, ring, own in cycles:
+            merged = (set(members), [ring], [own])
+            for g in [g for g in groups if g[0] & members]:
+                merged[0].update(g[0])
+                merged[1].extend(g[1])
+                merged[2].extend(g[2])
+                groups.remove(g)
+            groups.append(merged)
+        return [(sorted(m), rings, np.vstack(own)) for m, rings, own in groups]
+
+    def _bridge(self, e: _End, f: _End, w: float) -> tuple[np.ndarray, float]:
+        """Points of the bridge from exit ``e`` to entry ``f`` and its bending cost."""
+        chord = float(np.linalg.norm(f.pos - e.pos))
+        if chord < 1e-6:
+            return np.stack([e.pos, f.pos]), 0.0
+        if self.use_corners and e.straight and f.straight:
+            hit = geo.line_intersection(e.pos, e.tan, f.pos, f.tan)
+            if hit is not None:
+                a, b = hit
+                turn = math.degrees(math.acos(float(np.clip(np.dot(e.tan, f.tan), -1, 1))))
+                if a > 0.5 and b < -0.5 and 20.0 < turn < 160.0 and a < 3 * chord and -b < 3 * chord:
+                    corner = e.pos + a * e.tan
+                    n1 = max(2, int(a))
+                    n2 = max(2, int(-b))
+                    pts = np.vstack([
+                        e.pos + np.linspace(0, 1, n1)[:, None] * (corner - e.pos),
+                        corner + np.linspace(0, 1, n2)[1:, None] * (f.pos - corner),
+                    ])
+                    cost = math.radians(turn) ** 2 * 0.5 + 0.1 * (a - b) / max(chord, 1.0)
+                    return pts, cost
+        h0, h3 = geo.bridge_handles(e.pos, e.tan, f.pos, f.tan)
+        n = max(4, int(chord * 1.3))
+        pts = geo.cubic_points(e.pos, e.tan, f.pos, f.tan, h0, h3, n)
+        return pts, _bending(pts, e.curvature, f.curvature)
+
+    # -- 5 ---------------------------------------------------------------------------
+    def _build(self, parts, members, rings, own_pts, contours, room, w, shape) -> AmodalPart:
+        visible = np.logical_or.reduce([parts[m].mask for m in members])
+        method = "bridge" if own_pts is not None else "visible"
+        if own_pts is not None and self.use_ellipse and len(own_pts) >= 12:
+            ell = geo.fit_ellipse(own_pts)
+            if ell is not None:
+                dist = geo.ellipse_distance(ell, own_pts)
+                tol = 0.7 + self.ellipse_tolerance * w
+                vis_area = sum(abs(geo.signed_area(contours[m].pts)) for m in members if m in contours)
+                ell_area = math.pi * ell[2] * ell[3]
+                if (
+                    dist.max() < tol
+                    and ell_area < 4.0 * max(vis_area, 1.0)
+                    and _angular_span(ell, own_pts) > 150
+                ):
+                    ring = geo.ellipse_points(ell)
+                    if geo.signed_area(ring) < 0:
+                        ring = ring[::-1]
+                    if _inside_fraction(ring, room, w) > 0.97:
+                        rings = [ring]
+                        method = "ellipse"
+        if own_pts is None and any(contours[m].holes for m in members if m in contours):
+            method = "enclosed"
+        shape_mask = geo.fill_rings(list(rings), shape)
+        amodal = (dilate(shape_mask, w / 2.0 + 0.5) & (room | visible)) | visible
+        ids = tuple(sorted(parts[m].id for m in members))
+        return AmodalPart(
+            id=ids[0],
+            visible=visible,
+            amodal=amodal,
+            kind="closed",
+            fragments=ids,
+            shape=shape_mask,
+            outline=tuple(rings),
+            method=method,
+        )
+
+
+def rank_map(part_map: np.ndarray, rank: np.ndarray) -> np.ndarray:
+    """Provisional rank of the part visible at each pixel (-1 where none)."""
+    lut = np.concatenate([[-1], rank])
+    return lut[part_map + 1]
+
+
+def _runs(labels: np.ndarray, ring: np.ndarray, min_len: float) -> list[tuple[int, int, int]]:
+    """Cyclic runs of equal labels as ``(start, end, label)`` (end exclusive, may wrap),
+    with runs shorter than ``min_len`` merged into a neighbour."""
+    n = len(labels)
+    change = np.flatnonzero(labels != np.roll(labels, 1))
+    if change.size == 0:
+        return [(0, n, int(labels[0]))]
+    seg = np.linalg.norm(np.diff(np.vstack([ring, ring[:1]]), axis=0), axis=1)
+    cum = np.concatenate([[0.0], np.cumsum(seg)])
+    runs = []
+    for k, a in enumerate(change):
+        b = change[(k + 1) % change.size]
+        runs.append([int(a), int(b), int(labels[a])])
+
+    def length(r):
+        a, b = r[0], r[1]
+        return cum[b] - cum[a] if b > a else cum[n] - cum[a] + cum[b]
+
+    while len(runs) > 1:
+        lengths = [length(r) for r in runs]
+        k = int(np.argmin(lengths))
+        if lengths[k] >= min_len:
+            break
+        prev, nxt = runs[k - 1], runs[(k + 1) % len(runs)]
+        if prev[2] == nxt[2] and len(runs) > 2:
+            prev[1] = nxt[1]
+            runs.pop(k)
+            runs.remove(nxt) if nxt in runs else None
+        else:
+            target = prev if length(prev) >= length(nxt) else nxt
+            if target is prev:
+                prev[1] = runs[k][1]
+            else:
+                nxt[0] = runs[k][0]
+            runs.pop(k)
+        # merge equal neighbours
+        merged = []
+        for r in runs:
+            if merged and merged[-1][2] == r[2]:
+                merged[-1][1] = r[1]
+            else:
+                merged.append(r)
+        if len(merged) > 1 and merged[0][2] == merged[-1][2]:
+            merged[-1][1] = merged[0][1]
+            merged.pop(0)
+        runs = merged
+    if len(runs) == 1:
+        return [(0, n, runs[0][2])]
+    return [(a, b, lab) for a, b, lab in runs]
+
+
+def _normalise_runs(runs, n):
+    out = []
+    for a, b, lab in runs:
+        if b == 0:
+            b = n
+        out.append((a, b, lab))
+    out.sort()
+    return out
+
+
+def _tangent_angles(pts: np.ndarray) -> np.ndarray:
+    t = geo.tangents_closed(pts, 2)
+    return np.arctan2(t[:, 1], t[:, 0])
+
+
+def _window(c: _Contour, center: int, lo: float, hi: float, limit: tuple[int, int]) -> np.ndarray:
+    """Vertex indices whose signed arc distance from ``center`` is in [lo, hi] and that lie
+    within the run ``limit`` (start, end)."""
+    n = len(c.pts)
+    total = c.s[-1]
+    idx = np.arange(n)
+    d = c.s[:-1] - c.s[center]
+    d = (d + total / 2) % total - total / 2
+    a, b = limit
+    inside = (idx >= a) & (idx < b) if b > a else ((idx >= a) | (idx < b))
+    sel = idx[(d >= lo) & (d <= hi) & inside]
+    dd = d[sel]
+    return sel[np.argsort(dd)]
+
+
+def _turn_at(c, theta, t, prev_run, run, l1, l2, total, n) -> float | None:
+    """Tangent turn at vertex ``t`` (between ``prev_run`` and ``run``), each side's tangent
+    angle extrapolated linearly to ``t`` from a window ``l1..l2`` away."""
+    before = _window(c, t, -l2, -l1, (prev_run[0], prev_run[1]))
+    after = _window(c, t, l1, l2, (run[0], run[1]))
+    if before.size < 3 or after.size < 3:
+        before = _window(c, t, -l2, -0.5 * l1, (prev_run[0], prev_run[1]))
+        after = _window(c, t, 0.5 * l1, l2, (run[0], run[1]))
+        if before.size < 3 or after.size < 3:
+            return None
+    def dist(idx):
+        d = c.s[idx] - c.s[t]
+        return (d + total / 2) % total - total / 2
+
+    ang = np.unwrap(np.concatenate([theta[before], theta[after]]))
+    ab, aa = ang[: before.size], ang[before.size :]
+    db, da = dist(before), dist(after)
+    fb = np.polyfit(db, ab, 1) if before.size >= 4 else (0.0, float(ab.mean()))
+    fa = np.polyfit(da, aa, 1) if after.size >= 4 else (0.0, float(aa.mean()))
+    # Curvature extrapolation is trusted only over a short distance.
+    return float(fa[1] - fb[1])
+
+
+def _index_at(c: _Contour, i: int, delta: float) -> int:
+    """Vertex index at arc distance ``delta`` from vertex ``i`` (cyclic)."""
+    n = len(c.pts)
+    total = c.s[-1]
+    target = (c.s[i % n] + delta) % total
+    return int(np.searchsorted(c.s[:-1], target, side="right") - 1) % n
+
+
+def _direction(c: _Contour, theta: np.ndarray, i: int, window: float) -> tuple[np.ndarray, bool]:
+    """Unit contour direction at vertex ``i`` measured over ``window`` behind it
+    (``window < 0``) or ahead of it; also whether that stretch is straight."""
+    n = len(c.pts)
+    j = _index_at(c, i, window)
+    a, b = (j, i) if window < 0 else (i, j)
+    idx = np.arange(a, b + 1) if b >= a else np.concatenate([np.arange(a, n), np.arange(0, b + 1)])
+    if idx.size < 3:
+        t = c.pts[(i + 1) % n] - c.pts[(i - 1) % n]
+        return t / max(np.linalg.norm(t), 1e-9), False, 0.0
+    pts = c.pts[idx]
+    # Tangent at the end of the window nearest to i, by a quadratic fit in arc length.
+    seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    s0 = s[-1] if window < 0 else 0.0
+    deg = 2 if idx.size >= 6 else 1
+    px = np.polyfit(s - s0, pts[:, 0], deg)
+    py = np.polyfit(s - s0, pts[:, 1], deg)
+    t = np.array([px[-2], py[-2]])
+    t = t / max(np.linalg.norm(t), 1e-9)
+    ang = np.unwrap(theta[idx])
+    straight = bool(np.ptp(ang) < math.radians(6.0)) and s[-1] > 4.0
+    curvature = float(np.polyfit(s, ang, 1)[0]) if idx.size >= 4 else 0.0
+    return t, straight, curvature
+
+
+def _span(c: _Contour, i_from: int, i_to: int) -> np.ndarray:
+    n = len(c.pts)
+    if i_to >= i_from:
+        return c.pts[i_from : i_to + 1]
+    return np.vstack([c.pts[i_from:], c.pts[: i_to + 1]])
+
+
+def _next_entry(e: _End, blocks) -> int:
+    """The entry of the block after ``e``'s block in the same contour."""
+    own = sorted(b for (p, b) in blocks if p == e.part)
+    nxt = own[(own.index(e.block) + 1) % len(own)]
+    return blocks[(e.part, nxt)][0]
+
+
+def _bending(pts: np.ndarray, k0: float = 0.0, k1: float = 0.0) -> float:
+    """Scale-free bending energy of a polyline relative to the curvature its ends continue:
+    ``sum((kappa - kappa_expected)^2 ds) * length``, ``kappa_expected`` going linearly from
+    ``k0`` to ``k1`` (a circle continued as a circle costs nothing)."""
+    d = np.diff(pts, axis=0)
+    seg = np.linalg.norm(d, axis=1)
+    keep = seg > 1e-9
+    d, seg = d[keep], seg[keep]
+    if len(d) < 2:
+        return 0.0
+    ang = np.arctan2(d[:, 1], d[:, 0])
+    turn = np.diff(np.unwrap(ang))
+    ds = 0.5 * (seg[1:] + seg[:-1])
+    length = seg.sum()
+    kappa = turn / np.maximum(ds, 1e-9)
+    expected = np.linspace(k0, k1, kappa.size)
+    return float(np.sum((kappa - expected) ** 2 * ds) * length)
+
+
+def _inside_fraction(pts: np.ndarray, allowed: np.ndarray, w: float) -> float:
+    """Share of points whose stroke (the point and +-w/2 across the line) lies in ``allowed``."""
+    if len(pts) < 2:
+        return 1.0
+    h, wd = allowed.shape
+    d = np.gradient(pts, axis=0)
+    nrm = np.linalg.norm(d, axis=1, keepdims=True)
+    t = d / np.maximum(nrm, 1e-9)
+    normal = np.stack([t[:, 1], -t[:, 0]], axis=1)
+    ok = np.ones(len(pts), dtype=bool)
+    for off in (0.0, w / 2.0 - 0.5, -(w / 2.0 - 0.5)):
+        q = pts + normal * off
+        cols = np.floor(q[:, 0]).astype(int)
+        rows = np.floor(q[:, 1]).astype(int)
+        valid = (cols >= 0) & (cols < wd) & (rows >= 0) & (rows < h)
+        hit = np.zeros(len(pts), dtype=bool)
+        hit[valid] = allowed[rows[valid], cols[valid]]
+        ok &= hit
+    return float(ok.mean())
+
+
+def _angular_span(ell, pts: np.ndarray) -> float:
+    """Degrees of the ellipse's parameter circle that the points cover (largest gap removed)."""
+    cx, cy, a, b, ang = ell
+    ca, sa = math.cos(ang), math.sin(ang)
+    dx, dy = pts[:, 0] - cx, pts[:, 1] - cy
+    u = (ca * dx + sa * dy) / a
+    v = (-sa * dx + ca * dy) / b
+    phi = np.sort(np.degrees(np.arctan2(v, u)))
+    gaps = np.diff(np.concatenate([phi, phi[:1] + 360]))
+    return float(360.0 - gaps.max())

@@ -1,0 +1,221 @@
+"""Small geometry for the classical completer: polylines, bridges, conic fits, filling.
+
+Points are ``(N, 2)`` float64 ``(x, y)`` in pixels (y down); a pixel ``(col, row)`` covers
+``[col, col + 1) x [row, row + 1)``. Closed polylines do not repeat their first point.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def signed_area(ring: np.ndarray) -> float:
+    x, y = ring[:, 0], ring[:, 1]
+    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
+
+
+def arc_length(points: np.ndarray, closed: bool) -> np.ndarray:
+    """Cumulative arc length at each vertex (``s[0] = 0``)."""
+    d = np.linalg.norm(np.diff(points, axis=0), axis=1)
+    return np.concatenate([[0.0], np.cumsum(d)])
+
+
+def perimeter(ring: np.ndarray) -> float:
+    return float(np.linalg.norm(np.diff(np.vstack([ring, ring[:1]]), axis=0), axis=1).sum())
+
+
+def resample_closed(ring: np.ndarray, spacing: float = 1.0) -> np.ndarray:
+    """Resample a closed polyline at (about) uniform arc-length ``spacing``."""
+    pts = np.vstack([ring, ring[:1]])
+    s = arc_length(pts, closed=False)
+    total = s[-1]
+    if total <= 0:
+        return ring.copy()
+    n = max(8, int(round(total / spacing)))
+    t = np.linspace(0.0, total, n, endpoint=False)
+    x = np.interp(t, s, pts[:, 0])
+    y = np.interp(t, s, pts[:, 1])
+    return np.stack([x, y], axis=1)
+
+
+def tangents_closed(ring: np.ndarray, span: int = 2) -> np.ndarray:
+    """Unit tangents of a closed polyline by central differences over ``span`` vertices."""
+    d = np.roll(ring, -span, axis=0) - np.roll(ring, span, axis=0)
+    n = np.linalg.norm(d, axis=1, keepdims=True)
+    return d / np.maximum(n, 1e-12)
+
+
+def offset_closed(ring: np.ndarray, distance: float) -> np.ndarray:
+    """Offset a closed polyline of positive signed area outward by ``distance``.
+
+    Vertices move along their outward normals; where the offset folds over itself (a
+    concave corner tighter than ``distance``), the vertices that come nearer than
+    ``distance`` to the original polyline are dropped, which cuts the swallowtail loops.
+    """
+    t = tangents_closed(ring, 1)
+    normal = np.stack([t[:, 1], -t[:, 0]], axis=1)
+    out = ring + distance * normal
+    n = len(ring)
+    if n < 4 or distance <= 0:
+        return out
+    step = float(np.median(np.linalg.norm(np.diff(ring, axis=0), axis=1))) or 1.0
+    m = int(np.ceil(2.5 * distance / step)) + 2
+    m = min(m, n // 2)
+    idx = (np.arange(n)[:, None] + np.arange(-m, m + 1)[None, :]) % n
+    d = np.linalg.norm(out[:, None, :] - ring[idx], axis=2).min(axis=1)
+    keep = d >= distance - 0.2
+    if keep.sum() < 4:
+        return out
+    return out[keep]
+
+
+def cubic_points(p0, t0, p3, t3, h0: float, h3: float, n: int) -> np.ndarray:
+    """``n`` points (ends included) of the cubic with ends p0, p3 and handles along t0, -t3."""
+    p0 = np.asarray(p0, float)
+    p3 = np.asarray(p3, float)
+    p1 = p0 + h0 * np.asarray(t0, float)
+    p2 = p3 - h3 * np.asarray(t3, float)
+    t = np.linspace(0.0, 1.0, max(2, n))[:, None]
+    mt = 1.0 - t
+    return mt**3 * p0 + 3 * mt * mt * t * p1 + 3 * mt * t * t * p2 + t**3 * p3
+
+
+def bridge_handles(p0, t0, p3, t3) -> tuple[float, float]:
+    """Handle lengths of a G1 cubic bridge that follows a circular arc where one fits.
+
+    For tangents symmetric about the chord, an arc of turning angle ``theta`` has handles
+    ``(4/3) tan(theta / 4) r`` with ``r = chord / (2 sin(theta / 2))``; otherwise the mean
+    of the two half-turns is used. Straight continuations get a third of the chord.
+    """
+    chord_vec = np.asarray(p3, float) - np.asarray(p0, float)
+    chord = float(np.linalg.norm(chord_vec))
+    if chord < 1e-9:
+        return 0.0, 0.0
+    c = chord_vec / chord
+    a0 = math.atan2(float(np.cross(c, t0)), float(np.dot(c, t0)))
+    a3 = math.atan2(float(np.cross(c, t3)), float(np.dot(c, t3)))
+    half = 0.5 * (abs(a0) + abs(a3))
+    if half < 1e-3:
+        h = chord / 3.0
+    else:
+        theta = min(2.0 * half, math.radians(340))
+        r = chord / (2.0 * math.sin(theta / 2.0)) if math.sin(theta / 2.0) > 1e-6 else chord
+        h = (4.0 / 3.0) * math.tan(theta / 4.0) * r
+    h = float(np.clip(h, chord * 0.15, chord * 1.5))
+    return h, h
+
+
+def line_intersection(p0, t0, p1, t1) -> tuple[float, float] | None:
+    """Parameters ``(a, b)`` with ``p0 + a t0 == p1 + b t1``; ``None`` when parallel."""
+    m = np.array([[t0[0], -t1[0]], [t0[1], -t1[1]]], dtype=float)
+    det = float(np.linalg.det(m))
+    if abs(det) < 1e-9:
+        return None
+    a, b = np.linalg.solve(m, np.asarray(p1, float) - np.asarray(p0, float))
+    return float(a), float(b)
+
+
+def fit_ellipse(points: np.ndarray) -> tuple[float, float, float, float, float] | None:
+    """Least-squares ellipse ``(cx, cy, a, b, angle)`` through ``points`` (Fitzgibbon's
+    direct method on normalised coordinates); ``None`` if no ellipse fits."""
+    if len(points) < 6:
+        return None
+    mean = points.mean(axis=0)
+    scale = float(np.abs(points - mean).max()) or 1.0
+    x = (points[:, 0] - mean[0]) / scale
+    y = (points[:, 1] - mean[1]) / scale
+    d1 = np.stack([x * x, x * y, y * y], axis=1)
+    d2 = np.stack([x, y, np.ones_like(x)], axis=1)
+    s1, s2, s3 = d1.T @ d1, d1.T @ d2, d2.T @ d2
+    try:
+        t = -np.linalg.solve(s3, s2.T)
+    except np.linalg.LinAlgError:
+        return None
+    m = s1 + s2 @ t
+    m = np.array([m[2] / 2.0, -m[1], m[0] / 2.0])
+    try:
+        vals, vecs = np.linalg.eig(m)
+    except np.linalg.LinAlgError:
+        return None
+    vecs = np.real(vecs)
+    cond = 4 * vecs[0] * vecs[2] - vecs[1] ** 2
+    ok = np.flatnonzero(cond > 0)
+    if ok.size == 0:
+        return None
+    a1 = vecs[:, ok[0]]
+    a, b, c = a1
+    d, e, f = t @ a1
+    den = b * b - 4 * a * c
+    if den >= 0:
+        return None
+    cx = (2 * c * d - b * e) / den
+    cy = (2 * a * e - b * d) / den
+    num = 2 * (a * e * e + c * d * d - b * d * e + den * f)
+    root = math.sqrt((a - c) ** 2 + b * b)
+    try:
+        ra = -math.sqrt(num * (a + c + root)) / den
+        rb = -math.sqrt(num * (a + c - root)) / den
+    except ValueError:
+        return None
+    angle = 0.5 * math.atan2(-b, c - a)
+    if not (np.isfinite(ra) and np.isfinite(rb)) or ra <= 0 or rb <= 0:
+        return None
+    return (
+        float(cx * scale + mean[0]),
+        float(cy * scale + mean[1]),
+        float(ra * scale),
+        float(rb * scale),
+        float(angle),
+    )
+
+
+def ellipse_points(ellipse, n: int | None = None) -> np.ndarray:
+    cx, cy, a, b, ang = ellipse
+    if n is None:
+        n = max(16, int(2 * math.pi * max(a, b)))
+    t = np.linspace(0, 2 * math.pi, n, endpoint=False)
+    ca, sa = math.cos(ang), math.sin(ang)
+    x = a * np.cos(t)
+    y = b * np.sin(t)
+    return np.stack([cx + ca * x - sa * y, cy + sa * x + ca * y], axis=1)
+
+
+def ellipse_distance(ellipse, points: np.ndarray) -> np.ndarray:
+    """Approximate distance of points to the ellipse outline (radial, in the ellipse frame)."""
+    cx, cy, a, b, ang = ellipse
+    ca, sa = math.cos(ang), math.sin(ang)
+    dx = points[:, 0] - cx
+    dy = points[:, 1] - cy
+    u = ca * dx + sa * dy
+    v = -sa * dx + ca * dy
+    r = np.hypot(u, v)
+    phi = np.arctan2(v, u)
+    # radius of the ellipse in the direction phi
+    re = (a * b) / np.sqrt((b * np.cos(phi)) ** 2 + (a * np.sin(phi)) ** 2)
+    return np.abs(r - re)
+
+
+def fill_rings(rings: list[np.ndarray], shape: tuple[int, int], *, evenodd: bool = False) -> np.ndarray:
+    """Rasterize closed polylines (pixel coordinates) to a bool mask: a pixel is inside when
+    its centre is (non-zero winding unless ``evenodd``)."""
+    import skia
+
+    h, w = shape
+    surface = skia.Surface(w, h)
+    canvas = surface.getCanvas()
+    canvas.clear(skia.ColorBLACK)
+    path = skia.Path()
+    for ring in rings:
+        if len(ring) < 3:
+            continue
+        path.moveTo(float(ring[0, 0]), float(ring[0, 1]))
+        for x, y in ring[1:]:
+            path.lineTo(float(x), float(y))
+        path.close()
+    path.setFillType(skia.PathFillType.kEvenOdd if evenodd else skia.PathFillType.kWinding)
+    paint = skia.Paint(AntiAlias=False, Color=skia.ColorWHITE)
+    canvas.drawPath(path, paint)
+    img = surface.makeImageSnapshot().toarray()
+    return img[..., 0] > 127

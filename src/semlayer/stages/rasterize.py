@@ -59,74 +59,81 @@ def resample_bitmap(image: np.ndarray, canvas: Canvas) -> np.ndarray:
     return np.clip(out, 0.0, 1.0)
 
 
-def estimate_stroke_width(ink: np.ndarray, coverage: np.ndarray | None = None, *, samples: int = 240) -> float:
+def bilinear(image: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Bilinear samples of ``image`` at pixel coordinates ``(x, y)`` (pixel centres at
+    ``i + 0.5``); zero outside the image."""
+    h, w = image.shape
+    fx = np.asarray(x, dtype=np.float64) - 0.5
+    fy = np.asarray(y, dtype=np.float64) - 0.5
+    x0 = np.floor(fx).astype(np.int64)
+    y0 = np.floor(fy).astype(np.int64)
+    ax = fx - x0
+    ay = fy - y0
+    out = np.zeros(fx.shape, dtype=np.float64)
+    for dy, wy in ((0, 1 - ay), (1, ay)):
+        for dx, wx in ((0, 1 - ax), (1, ax)):
+            xi, yi = x0 + dx, y0 + dy
+            ok = (xi >= 0) & (xi < w) & (yi >= 0) & (yi < h)
+            vals = np.zeros(fx.shape)
+            vals[ok] = image[yi[ok], xi[ok]]
+            out += wx * wy * vals
+    return out
+
+
+def estimate_stroke_width(ink: np.ndarray, coverage: np.ndarray | None = None, *, samples: int = 300) -> float:
     """Typical stroke width of a line drawing, in pixels (sub-pixel accurate).
 
-    At points of the ink's skeleton away from junctions and ends, the anti-aliased coverage
-    is integrated along the normal across the stroke: for an area-sampled rendering that
-    integral is the stroke's width. The median over the samples is returned (thick blobs,
-    whose cross-sections do not end within three stroke widths, are left out).
+    From points spread along the ink's edges (the 0.5 level of the coverage), the
+    anti-aliased coverage is integrated along the edge normal across the stroke until the
+    other side is reached: for an area-sampled rendering that integral is the stroke's
+    width. The median over the samples is returned; cross-sections that do not end within
+    80 px (solid blobs) are left out, and junctions and caps are outvoted.
 
     >>> import numpy as np
     >>> ink = np.zeros((40, 40), bool); ink[10:30, 18:24] = True
     >>> round(estimate_stroke_width(ink, ink.astype(np.float32)), 1)
     6.0
     """
-    from scipy import ndimage
-    from skimage.morphology import skeletonize
+    from skimage.measure import find_contours
 
     if not ink.any():
         return 0.0
-    cov = ink.astype(np.float32) if coverage is None else coverage.astype(np.float32)
-    skel = skeletonize(ink)
-    ys, xs = np.nonzero(skel)
-    if ys.size < 3:
+    cov = ink.astype(np.float32) if coverage is None else np.asarray(coverage, dtype=np.float32)
+    contours = [c for c in find_contours(np.pad(cov, 1), 0.5) if len(c) >= 3]
+    if not contours:
         return float(max(1.0, np.sqrt(ink.sum())))
-    s = skel.astype(np.int32)
-    neighbours = ndimage.convolve(s, np.ones((3, 3), np.int32), mode="constant") - s
-    keep = neighbours[ys, xs] == 2
-    if keep.sum() >= 8:
-        ys, xs = ys[keep], xs[keep]
-    if ys.size > samples:
-        pick = np.linspace(0, ys.size - 1, samples).astype(int)
-        ys, xs = ys[pick], xs[pick]
-    # Local skeleton direction by PCA over a 7 x 7 window (closed-form 2 x 2 eigenvector).
-    h, w = ink.shape
-    dy, dx = np.mgrid[-3:4, -3:4]
-    dy, dx = dy.ravel(), dx.ravel()
-    py = np.clip(ys[:, None] + dy[None, :], 0, h - 1)
-    px = np.clip(xs[:, None] + dx[None, :], 0, w - 1)
-    wgt = skel[py, px].astype(np.float64)
-    cnt = wgt.sum(axis=1)
-    mx = (wgt * dx).sum(axis=1) / cnt
-    my = (wgt * dy).sum(axis=1) / cnt
-    sxx = (wgt * dx * dx).sum(axis=1) / cnt - mx * mx
-    syy = (wgt * dy * dy).sum(axis=1) / cnt - my * my
-    sxy = (wgt * dx * dy).sum(axis=1) / cnt - mx * my
-    angle = 0.5 * np.arctan2(2 * sxy, sxx - syy)  # major axis = stroke direction
-    normals = np.stack([-np.sin(angle), np.cos(angle)], axis=1)
-    ok_dir = cnt >= 3
-    ys, xs, normals = ys[ok_dir], xs[ok_dir], normals[ok_dir]
-    if ys.size == 0:
-        return float(max(1.0, 2.0 * np.sqrt(ink.sum() / np.pi)))
-    radius = 0.5 * float(cov.sum()) / max(1.0, float(skel.sum()))
+    pts, tangents = [], []
+    for c in contours:
+        xy = np.stack([c[:, 1] - 0.5, c[:, 0] - 0.5], axis=1)  # padded index -> pixel coords
+        d = np.roll(xy, -1, axis=0) - np.roll(xy, 1, axis=0)
+        pts.append(xy)
+        tangents.append(d)
+    xy = np.concatenate(pts)
+    tan = np.concatenate(tangents)
+    norm = np.linalg.norm(tan, axis=1)
+    good = norm > 1e-9
+    xy, tan = xy[good], tan[good] / norm[good, None]
+    if len(xy) > samples:
+        pick = np.linspace(0, len(xy) - 1, samples).astype(int)
+        xy, tan = xy[pick], tan[pick]
+    normal = np.stack([-tan[:, 1], tan[:, 0]], axis=1)
+    # Point the normals into the ink.
+    probe = bilinear(cov, xy[:, 0] + 0.75 * normal[:, 0], xy[:, 1] + 0.75 * normal[:, 1])
+    normal[probe < 0.5] *= -1.0
     step = 0.25
-    reach = 3.0 * radius + 3.0
-    ts = np.arange(-reach, reach + 1e-9, step)
-    qx = xs[:, None] + ts[None, :] * normals[:, 0:1]
-    qy = ys[:, None] + ts[None, :] * normals[:, 1:2]
-    vals = ndimage.map_coordinates(cov, [qy.ravel(), qx.ravel()], order=1, mode="constant").reshape(qx.shape)
-    centre = ts.size // 2
+    ts = np.arange(-3.0, 80.0 + 1e-9, step)
+    qx = xy[:, 0:1] + ts[None, :] * normal[:, 0:1]
+    qy = xy[:, 1:2] + ts[None, :] * normal[:, 1:2]
+    vals = bilinear(cov, qx, qy)
+    start = int(np.searchsorted(ts, 0.0))
     low = vals < 0.02
-    left = low[:, :centre][:, ::-1]
-    right = low[:, centre:]
-    has_left = left.any(axis=1)
-    has_right = right.any(axis=1)
-    li = centre - 1 - left.argmax(axis=1)
-    ri = centre + right.argmax(axis=1)
-    ok = has_left & has_right
+    before = low[:, :start][:, ::-1]
+    after = low[:, start + 2 :]
+    ok = before.any(axis=1) & after.any(axis=1)
     if not ok.any():
-        return float(2.0 * radius)
+        return float(max(1.0, np.sqrt(ink.sum())))
+    li = start - 1 - before.argmax(axis=1)
+    ri = start + 2 + after.argmax(axis=1)
     idx = np.arange(ts.size)[None, :]
     inside = (idx >= li[:, None]) & (idx <= ri[:, None])
     widths = (vals * inside).sum(axis=1) * step

@@ -642,7 +642,8 @@ def _bending(pts: np.ndarray, k0: float = 0.0, k1: float = 0.0) -> float:
 
 
 def _inside_fraction(pts: np.ndarray, allowed: np.ndarray, w: float) -> float:
-    """Share of points whose stroke (the point and +-w/2 across the line) lies in ``allowed``."""
+    """Share of points whose stroke (the point and about +-w/2 across the line, a pixel short
+    of the stroke edge) lies in ``allowed``."""
     if len(pts) < 2:
         return 1.0
     h, wd = allowed.shape
@@ -651,7 +652,8 @@ def _inside_fraction(pts: np.ndarray, allowed: np.ndarray, w: float) -> float:
     t = d / np.maximum(nrm, 1e-9)
     normal = np.stack([t[:, 1], -t[:, 0]], axis=1)
     ok = np.ones(len(pts), dtype=bool)
-    for off in (0.0, w / 2.0 - 0.5, -(w / 2.0 - 0.5)):
+    band = max(0.0, w / 2.0 - 1.25)
+    for off in (0.0, band, -band):
         q = pts + normal * off
         cols = np.floor(q[:, 0]).astype(int)
         rows = np.floor(q[:, 1]).astype(int)

@@ -57,9 +57,15 @@ def largest_component(mask: np.ndarray) -> np.ndarray:
 
 
 def fill_holes(mask: np.ndarray) -> np.ndarray:
+    """``mask`` with its holes filled (computed on the bounding box only)."""
     from scipy import ndimage
 
-    return ndimage.binary_fill_holes(mask)
+    box = bbox(mask, 1)
+    out = np.zeros_like(mask)
+    if box is None:
+        return out
+    out[box] = ndimage.binary_fill_holes(mask[box])
+    return out
 
 
 def disk(radius: float) -> np.ndarray:

@@ -94,8 +94,8 @@ def bridge_handles(p0, t0, p3, t3) -> tuple[float, float]:
     if chord < 1e-9:
         return 0.0, 0.0
     c = chord_vec / chord
-    a0 = math.atan2(float(np.cross(c, t0)), float(np.dot(c, t0)))
-    a3 = math.atan2(float(np.cross(c, t3)), float(np.dot(c, t3)))
+    a0 = math.atan2(float(c[0] * t0[1] - c[1] * t0[0]), float(np.dot(c, t0)))
+    a3 = math.atan2(float(c[0] * t3[1] - c[1] * t3[0]), float(np.dot(c, t3)))
     half = 0.5 * (abs(a0) + abs(a3))
     if half < 1e-3:
         h = chord / 3.0

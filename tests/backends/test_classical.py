@@ -1,0 +1,117 @@
+"""Classical segmentation and completion on hand-built icons whose answers are known."""
+
+import numpy as np
+import pytest
+
+from semlayer.backends.classical.complete import ClassicalCompleter
+from semlayer.backends.classical.segment import ClassicalSegmenter
+from semlayer.stages.merge import merge_fragments
+from semlayer.stages.order import order_layers
+from tests.conftest import drawing_of, iou, painted_mask
+
+
+def run(drawing):
+    parts = ClassicalSegmenter().segment(drawing)
+    completed = ClassicalCompleter().complete(drawing, parts)
+    merged = merge_fragments(completed)
+    order = order_layers(merged, stroke_width=drawing.stroke_width, ink=drawing.ink).order
+    return parts, [merged[i] for i in order]
+
+
+def best_match(stack, truth):
+    return max(stack, key=lambda p: iou(p.amodal, truth))
+
+
+def test_circle_half_behind_a_square(circle_behind_square):
+    drawing, circle, square = circle_behind_square
+    parts, stack = run(drawing)
+    assert [p.kind for p in parts] == ["closed", "closed"]
+    c = best_match(stack, painted_mask(circle))
+    s = best_match(stack, painted_mask(square))
+    assert c is not s
+    assert stack.index(c) < stack.index(s)  # the square is drawn above the circle
+    # The hidden part of the circle is recovered (without completion IoU would be ~0.8).
+    assert iou(c.amodal, painted_mask(circle)) > 0.97
+    assert c.method == "ellipse"
+    assert iou(s.amodal, painted_mask(square)) > 0.98
+
+
+def test_part_fully_inside_another_is_on_top_and_the_hole_is_filled():
+    outer = '<rect x="100" y="100" width="300" height="300" rx="30"/>'
+    inner = '<circle cx="250" cy="250" r="60"/>'
+    parts, stack = run(drawing_of(outer, inner))
+    o = best_match(stack, painted_mask(outer))
+    i = best_match(stack, painted_mask(inner))
+    assert stack.index(o) < stack.index(i)
+    assert iou(o.amodal, painted_mask(outer)) > 0.98  # the hole under the circle is filled
+    assert o.method == "enclosed"
+
+
+def test_ring_face_around_an_inner_part_completes_to_a_disk():
+    # The lower disk is seen as a ring (annulus) around the upper disk.
+    disk = '<circle cx="256" cy="256" r="160"/>'
+    top = '<circle cx="256" cy="256" r="90"/>'
+    parts, stack = run(drawing_of(disk, top))
+    ring_face = max(parts, key=lambda p: p.mask.sum())
+    assert ring_face.face is not None
+    from scipy import ndimage
+
+    assert ndimage.label(~ring_face.mask)[1] == 2  # the visible part is a ring (one hole)
+    d = best_match(stack, painted_mask(disk))
+    assert iou(d.amodal, painted_mask(disk)) > 0.98
+    assert stack.index(d) == 0
+
+
+def test_open_stroke_inside_a_face_is_a_part():
+    face = '<circle cx="256" cy="256" r="180"/>'
+    mouth = '<path d="M170 300 Q256 370 342 300" fill="none"/>'
+    parts, stack = run(drawing_of(face, mouth))
+    kinds = sorted(p.kind for p in parts)
+    assert kinds == ["closed", "open"]
+    m = next(p for p in stack if p.kind == "open")
+    assert iou(m.amodal, painted_mask(mouth.replace('fill="none"', 'fill="none"'))) > 0.8
+    assert stack.index(m) > stack.index(next(p for p in stack if p.kind == "closed"))
+
+
+def test_thin_all_ink_part_is_found_by_its_width():
+    face = '<rect x="80" y="80" width="350" height="350"/>'
+    bar = '<rect x="150" y="240" width="200" height="8" fill="#000"/>'  # 14 px of ink, no face
+    parts, stack = run(drawing_of(face, bar))
+    thin = [p for p in parts if p.kind == "thin"]
+    assert len(thin) == 1
+    truth = painted_mask(bar)
+    assert iou(thin[0].mask, truth) > 0.8
+
+
+def test_three_parts_in_a_stack():
+    bottom = '<rect x="60" y="60" width="220" height="220"/>'
+    middle = '<circle cx="280" cy="280" r="110"/>'
+    top = '<rect x="300" y="300" width="160" height="160" rx="20"/>'
+    parts, stack = run(drawing_of(bottom, middle, top))
+    masks = [painted_mask(e) for e in (bottom, middle, top)]
+    found = [best_match(stack, m) for m in masks]
+    assert len({id(f) for f in found}) == 3
+    ranks = [stack.index(f) for f in found]
+    assert ranks == sorted(ranks)
+    assert iou(found[0].amodal, masks[0]) > 0.97  # its hidden corner comes back
+    assert iou(found[1].amodal, masks[1]) > 0.97
+
+
+def test_bar_cut_in_two_by_an_upper_bar_is_one_part():
+    lower = '<rect x="60" y="230" width="390" height="50"/>'
+    upper = '<rect x="230" y="80" width="50" height="350"/>'
+    parts, stack = run(drawing_of(lower, upper))
+    assert len(parts) == 3  # the lower bar is seen as two fragments
+    assert len(stack) == 2
+    low = best_match(stack, painted_mask(lower))
+    assert len(low.fragments) == 2
+    assert iou(low.amodal, painted_mask(lower)) > 0.97
+    assert stack.index(low) == 0
+
+
+def test_completion_only_grows_under_upper_parts(circle_behind_square):
+    drawing, circle, square = circle_behind_square
+    parts, stack = run(drawing)
+    covered = np.logical_or.reduce([p.mask for p in parts])
+    for p in stack:
+        assert not (p.amodal & ~covered).any()

@@ -1,0 +1,47 @@
+"""Shared fixtures: tiny icons built in code, and helpers to render them."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from semlayer.io.read import read_icon
+from semlayer.stages.rasterize import rasterize
+from semlayer.types import Drawing
+
+
+def svg_string(*elements: str, view_box: str = "0 0 512 512", attrs: str = "") -> bytes:
+    """An SVG document with the given elements (line-art defaults: white fill, black stroke)."""
+    body = "\n".join(elements)
+    return (
+        f'<svg xmlns="http://www.w3.org/2000/svg" viewBox="{view_box}" {attrs}>'
+        f'<g fill="#fff" stroke="#000" stroke-width="6" stroke-linejoin="round" stroke-linecap="round">'
+        f"{body}</g></svg>"
+    ).encode()
+
+
+def drawing_of(*elements: str, **kw) -> Drawing:
+    return rasterize(read_icon(svg_string(*elements, **kw)))
+
+
+def painted_mask(element: str, shape=(512, 512), stroke_width: float = 6.0) -> np.ndarray:
+    """The painted region (fill plus stroke) of one element, thresholded at half coverage."""
+    from semlayer.stages.rasterize import make_canvas, render_svg
+
+    svg = (
+        '<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 512 512">'
+        f'<g fill="#000" stroke="#000" stroke-width="{stroke_width}" stroke-linejoin="round" stroke-linecap="round">{element}</g></svg>'
+    ).encode()
+    return render_svg(svg, make_canvas((0, 0, 512, 512), 512)) >= 0.5
+
+
+def iou(a: np.ndarray, b: np.ndarray) -> float:
+    union = np.count_nonzero(a | b)
+    return np.count_nonzero(a & b) / union if union else 1.0
+
+
+@pytest.fixture
+def circle_behind_square() -> tuple[Drawing, str, str]:
+    circle = '<circle cx="200" cy="256" r="110"/>'
+    square = '<rect x="250" y="130" width="200" height="250"/>'
+    return drawing_of(circle, square), circle, square

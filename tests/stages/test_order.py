@@ -1,0 +1,112 @@
+"""The layer-order ILP: known optima, solver agreement, both objectives."""
+
+import itertools
+
+import numpy as np
+import pytest
+
+from semlayer.config import OrderConfig
+from semlayer.stages.order import (
+    CoverageTerm,
+    OrderProblem,
+    build_problem,
+    objective_value,
+    order_layers,
+    solve,
+)
+from semlayer.types import AmodalPart
+
+
+def box(y0, y1, x0, x1, shape=(60, 60)):
+    m = np.zeros(shape, bool)
+    m[y0:y1, x0:x1] = True
+    return m
+
+
+def brute_force(problem):
+    return max(objective_value(problem, p) for p in itertools.permutations(range(problem.n)))
+
+
+def test_known_optimum_of_a_hand_built_problem():
+    # Part 0's hidden region is covered by 1 or 2; part 1 must not be covered by 2.
+    terms = (
+        CoverageTerm(0, 0b110, 5.0),
+        CoverageTerm(1, 0b100, -3.0),
+        CoverageTerm(2, 0b001, 1.0),
+    )
+    problem = OrderProblem(3, terms, np.zeros((3, 3)))
+    for solver in ("dp", "milp"):
+        result = solve(problem, solver=solver)
+        # Best: 1 above 0 (+5), 2 below 1 (no -3), 0 above 2 (+1) -> order 2, 0, 1.
+        assert result.order == (2, 0, 1)
+        assert result.objective == pytest.approx(6.0)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_dp_and_milp_reach_the_brute_force_optimum(seed):
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(3, 7))
+    terms = tuple(
+        CoverageTerm(int(rng.integers(n)), int(rng.integers(1, 1 << n)), float(rng.normal() * 10))
+        for _ in range(3 * n)
+    )
+    terms = tuple(t for t in terms if not (t.coverers >> t.part) & 1)
+    problem = OrderProblem(n, terms, rng.random((n, n)) * 0.01)
+    best = brute_force(problem)
+    for solver in ("dp", "milp"):
+        result = solve(problem, solver=solver)
+        assert result.objective == pytest.approx(best, abs=1e-6)
+        assert objective_value(problem, result.order) == pytest.approx(best, abs=1e-6)
+        assert sorted(result.order) == list(range(n))
+
+
+def test_square_over_circle_from_masks_both_objectives():
+    # Part 0 (a bar) has a completed extension hidden under part 1 (a square).
+    bar_amodal = box(20, 30, 5, 45)
+    square = box(10, 40, 30, 55)
+    bar_visible = bar_amodal & ~square
+    parts = [
+        AmodalPart(0, bar_visible, bar_amodal, fragments=(0,)),
+        AmodalPart(1, square, square, fragments=(1,)),
+    ]
+    for objective in ("paper", "weighted"):
+        result = order_layers(parts, config=OrderConfig(objective=objective, min_overlap=0))
+        assert result.order == (0, 1), objective
+
+
+def test_paper_objective_counts_each_part_once():
+    # Covering part 0's extra region by two parts earns no more than by one.
+    extra_a = box(0, 10, 0, 10)
+    extra_b = box(0, 10, 10, 20)
+    visible0 = box(10, 20, 0, 20)
+    amodal0 = visible0 | extra_a | extra_b
+    problem = build_problem(
+        [visible0, extra_a, extra_b],
+        [amodal0, extra_a, extra_b],
+        objective="paper",
+        min_overlap=0,
+    )
+    reward_terms = [t for t in problem.terms if t.part == 0 and t.weight > 0]
+    assert reward_terms == [CoverageTerm(0, 0b110, 1.0)]
+    weighted = build_problem([visible0, extra_a, extra_b], [amodal0, extra_a, extra_b], objective="weighted")
+    rewards = sorted((t.coverers, t.weight) for t in weighted.terms if t.part == 0 and t.weight > 0)
+    assert rewards == [(0b010, 100.0), (0b100, 100.0)]
+
+
+def test_depth_evidence_decides_when_masks_do_not():
+    a = box(0, 20, 0, 20)
+    b = box(0, 20, 20, 40)
+    parts = [
+        AmodalPart(0, a, a, fragments=(0,), above={1: 2.0}),
+        AmodalPart(1, b, b, fragments=(1,)),
+    ]
+    assert order_layers(parts, stroke_width=2.0).order == (1, 0)
+    no_evidence = order_layers(parts, config=OrderConfig(evidence_weight=0.0), stroke_width=2.0)
+    assert no_evidence.order == (0, 1)  # tie-break: equal areas keep the id order
+
+
+def test_invalid_arguments_raise():
+    with pytest.raises(ValueError, match="objective"):
+        build_problem([box(0, 1, 0, 1)], [box(0, 1, 0, 1)], objective="nope")
+    with pytest.raises(ValueError, match="solver"):
+        solve(OrderProblem(2, (), np.zeros((2, 2))), solver="nope")

@@ -1,0 +1,46 @@
+import numpy as np
+import pytest
+
+from semlayer.errors import InputError
+from semlayer.io.read import read_icon
+from semlayer.stages.rasterize import estimate_stroke_width, make_canvas, rasterize
+from tests.conftest import svg_string
+
+
+@pytest.mark.parametrize("width", [2.0, 3.5, 6.0, 9.0, 14.0])
+def test_stroke_width_is_measured_to_a_few_hundredths(width):
+    svg = svg_string(
+        '<circle cx="256" cy="256" r="150"/>',
+        '<rect x="50" y="40" width="200" height="120" fill="none"/>',
+        '<circle cx="300" cy="250" r="20" fill="#000"/>',  # a thick blob must not bias it
+    ).replace(b'stroke-width="6"', f'stroke-width="{width}"'.encode())
+    drawing = rasterize(read_icon(svg))
+    assert drawing.stroke_width == pytest.approx(width, abs=0.06)
+
+
+def test_stroke_width_of_a_bar():
+    ink = np.zeros((40, 40), bool)
+    ink[10:30, 18:24] = True
+    assert estimate_stroke_width(ink, ink.astype(np.float32)) == pytest.approx(6.0, abs=0.01)
+
+
+def test_canvas_keeps_aspect_and_maps_to_user_units():
+    canvas = make_canvas((10.0, 20.0, 24.0, 12.0), 512)
+    assert (canvas.width, canvas.height) == (512, 256)
+    user = canvas.to_user(np.array([[0.0, 0.0], [512.0, 256.0]]))
+    np.testing.assert_allclose(user, [[10.0, 20.0], [34.0, 32.0]])
+    np.testing.assert_allclose(canvas.to_pixels(user), [[0.0, 0.0], [512.0, 256.0]])
+
+
+def test_small_view_box_is_rendered_at_512():
+    svg = svg_string('<circle cx="12" cy="12" r="8" stroke-width="2"/>', view_box="0 0 24 24").replace(
+        b'stroke-width="6"', b'stroke-width="2"'
+    )
+    drawing = rasterize(read_icon(svg))
+    assert drawing.shape == (512, 512)
+    assert drawing.stroke_width == pytest.approx(2 * 512 / 24, rel=0.02)
+
+
+def test_svg_that_draws_nothing_is_refused():
+    with pytest.raises(InputError, match="draws nothing"):
+        rasterize(read_icon(svg_string('<rect x="0" y="0" width="10" height="10" stroke="none"/>')))

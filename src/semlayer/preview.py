@@ -1,0 +1,149 @@
+"""The ``--preview`` sheet: input, coloured segmentation, completed layers, exploded stack.
+
+Four panels side by side, as in the paper's figure of progressive outputs:
+
+1. the input silhouette;
+2. the visible part instances, one colour each;
+3. the completed layers: every part's complete shape in its colour, translucent, with its
+   outline, so the geometry that upper parts hide shows through;
+4. an exploded 2.5D view: the layers drawn on tilted planes, bottom to top.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from semlayer.data.palette import PALETTE
+from semlayer.types import LayeredIcon, VectorPath
+
+PANEL = 320
+MARGIN = 12
+
+
+def skia_path(path: VectorPath):
+    """A ``skia.Path`` of a vector path (same coordinates)."""
+    import skia
+
+    out = skia.Path()
+    for sub in path.subpaths:
+        if len(sub) == 0:
+            continue
+        out.moveTo(float(sub[0, 0, 0]), float(sub[0, 0, 1]))
+        for seg in sub:
+            out.cubicTo(*(float(v) for v in seg[1:].ravel()))
+        if path.closed:
+            out.close()
+    if len(path.subpaths) > 1:
+        out.setFillType(skia.PathFillType.kEvenOdd)
+    return out
+
+
+def _colour(k: int, alpha: int = 255):
+    import skia
+
+    r, g, b = PALETTE[k % len(PALETTE)]
+    return skia.Color(r, g, b, alpha)
+
+
+def preview_png(icon: LayeredIcon) -> bytes:
+    """The preview sheet as PNG bytes."""
+    import skia
+
+    drawing = icon.drawing
+    width = 4 * PANEL + 5 * MARGIN
+    height = PANEL + 2 * MARGIN + 22
+    surface = skia.Surface(width, height)
+    canvas = surface.getCanvas()
+    canvas.clear(skia.ColorWHITE)
+    h, w = drawing.shape
+    fit = (PANEL - 16) / max(h, w)
+    titles = ("input", "segmentation", "completed layers", "exploded stack")
+    font = skia.Font(skia.Typeface("DejaVu Sans"), 14)
+    text_paint = skia.Paint(AntiAlias=True, Color=skia.ColorBLACK)
+    for k, title in enumerate(titles):
+        x0 = MARGIN + k * (PANEL + MARGIN)
+        canvas.drawString(title, x0, MARGIN + 14, font, text_paint)
+        frame = skia.Paint(Color=skia.Color(220, 220, 220), Style=skia.Paint.kStroke_Style, StrokeWidth=1)
+        canvas.drawRect(skia.Rect.MakeXYWH(x0, MARGIN + 22, PANEL, PANEL), frame)
+
+    def panel_origin(k: int) -> tuple[float, float]:
+        return (MARGIN + k * (PANEL + MARGIN) + (PANEL - w * fit) / 2, MARGIN + 22 + (PANEL - h * fit) / 2)
+
+    # 1. Input.
+    ink = np.clip(255 - drawing.coverage * 255, 0, 255).astype(np.uint8)
+    canvas.save()
+    canvas.translate(*panel_origin(0))
+    canvas.scale(fit, fit)
+    canvas.drawImage(_gray_image(ink), 0, 0)
+    canvas.restore()
+
+    # 2. Segmentation: visible instances in colour.
+    seg = np.full((h, w, 4), 255, np.uint8)
+    for k, part in enumerate(icon.visible_parts):
+        r, g, b = PALETTE[k % len(PALETTE)]
+        seg[part.mask] = (r, g, b, 255)
+    canvas.save()
+    canvas.translate(*panel_origin(1))
+    canvas.scale(fit, fit)
+    canvas.drawImage(skia.Image.fromarray(seg, colorType=skia.kRGBA_8888_ColorType), 0, 0)
+    canvas.restore()
+
+    # 3. Completed layers, translucent, in user units mapped to the panel.
+    scale = fit / drawing.canvas.scale
+    ox, oy = drawing.canvas.offset
+    stroke = skia.Paint(
+        AntiAlias=True, Color=skia.ColorBLACK, Style=skia.Paint.kStroke_Style,
+        StrokeWidth=icon.stroke_width_user * 0.35, StrokeJoin=skia.Paint.kRound_Join,
+    )
+    canvas.save()
+    canvas.translate(*panel_origin(2))
+    canvas.scale(scale, scale)
+    canvas.translate(-ox, -oy)
+    for k, layer in enumerate(icon.layers):
+        path = skia_path(layer.path)
+        if layer.path.closed:
+            canvas.drawPath(path, skia.Paint(AntiAlias=True, Color=_colour(k, 90)))
+        canvas.drawPath(path, stroke)
+    canvas.restore()
+
+    # 4. Exploded stack: each layer on a tilted plane, lifted by its order.
+    n = max(1, len(icon.layers))
+    lift = min(0.5 * PANEL / n, 40.0)
+    squash = 0.45
+    full = skia.Paint(
+        AntiAlias=True, Color=skia.ColorBLACK, Style=skia.Paint.kStroke_Style,
+        StrokeWidth=icon.stroke_width_user, StrokeJoin=skia.Paint.kRound_Join, StrokeCap=skia.Paint.kRound_Cap,
+    )
+    plane = skia.Paint(AntiAlias=True, Color=skia.Color(150, 150, 150, 120), Style=skia.Paint.kStroke_Style, StrokeWidth=1)
+    x0, y0 = panel_origin(3)
+    small = 0.55
+    canvas.save()
+    canvas.clipRect(skia.Rect.MakeXYWH(MARGIN + 3 * (PANEL + MARGIN), MARGIN + 22, PANEL, PANEL))
+    lift = min(0.45 * PANEL / n, 36.0)
+    for k, layer in enumerate(icon.layers):
+        canvas.save()
+        base_y = MARGIN + 22 + PANEL * 0.5 + (n - 1) * lift / 2 - k * lift
+        canvas.translate(MARGIN + 3 * (PANEL + MARGIN) + PANEL / 2, base_y)
+        matrix = skia.Matrix()
+        matrix.setAll(0.9, -0.55, 0.0, 0.3, squash, 0.0, 0.0, 0.0, 1.0)
+        canvas.concat(matrix)
+        size = max(h, w) * fit * small
+        canvas.drawRect(skia.Rect.MakeXYWH(-size / 2, -size / 2, size, size), plane)
+        canvas.scale(scale * small, scale * small)
+        canvas.translate(-ox - drawing.canvas.scale * w / 2, -oy - drawing.canvas.scale * h / 2)
+        path = skia_path(layer.path)
+        if layer.path.closed:
+            canvas.drawPath(path, skia.Paint(AntiAlias=True, Color=_colour(k, 235)))
+        canvas.drawPath(path, full)
+        canvas.restore()
+    canvas.restore()
+    del x0, y0
+    image = surface.makeImageSnapshot()
+    return bytes(image.encodeToData(skia.EncodedImageFormat.kPNG, 100))
+
+
+def _gray_image(gray: np.ndarray):
+    import skia
+
+    rgba = np.dstack([gray, gray, gray, np.full_like(gray, 255)])
+    return skia.Image.fromarray(np.ascontiguousarray(rgba), colorType=skia.kRGBA_8888_ColorType)

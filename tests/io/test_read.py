@@ -1,0 +1,116 @@
+"""Reading untrusted input: every kind of bad input gets one clear InputError."""
+
+import io
+import struct
+import zlib
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from semlayer.errors import InputError
+from semlayer.io.read import read_icon
+from tests.conftest import svg_string
+
+
+def png_bytes(array: np.ndarray) -> bytes:
+    buf = io.BytesIO()
+    Image.fromarray(array).save(buf, format="PNG")
+    return buf.getvalue()
+
+
+def png_header_only(width: int, height: int) -> bytes:
+    """A PNG whose header claims ``width x height`` (the pixel data is a stub)."""
+
+    def chunk(kind: bytes, data: bytes) -> bytes:
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
+
+    ihdr = struct.pack(">IIBBBBB", width, height, 8, 0, 0, 0, 0)
+    return b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", ihdr) + chunk(b"IDAT", zlib.compress(b"\0" * 64)) + chunk(b"IEND", b"")
+
+
+BAD_INPUTS = [
+    # (name, bytes, message fragment)
+    ("truncated XML", svg_string('<circle cx="10" cy="10" r="5"/>')[:-20], "malformed SVG"),
+    ("not svg root", b'<?xml version="1.0"?><html xmlns="x"><body/></html>', "root element"),
+    ("empty file", b"", "empty"),
+    (
+        "external entity",
+        b'<?xml version="1.0"?><!DOCTYPE svg [<!ENTITY xxe SYSTEM "file:///etc/passwd">]>'
+        b'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 10 10"><text>&xxe;</text></svg>',
+        "entities",
+    ),
+    (
+        "entity expansion bomb",
+        b'<?xml version="1.0"?><!DOCTYPE svg [<!ENTITY a "aaaaaaaaaa"><!ENTITY b "&a;&a;&a;&a;&a;&a;&a;&a;&a;&a;">'
+        b'<!ENTITY c "&b;&b;&b;&b;&b;&b;&b;&b;&b;&b;">]>'
+        b'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 10 10"><desc>&c;</desc></svg>',
+        "entities",
+    ),
+    (
+        "external image",
+        svg_string('<image href="http://example.com/x.png" width="10" height="10"/>'),
+        "not supported",
+    ),
+    (
+        "external use",
+        svg_string('<use href="other.svg#shape"/>'),
+        "external reference",
+    ),
+    (
+        "external css url",
+        svg_string('<rect width="10" height="10" style="fill:url(http://example.com/p.svg#g)"/>'),
+        "external reference",
+    ),
+    ("css import", svg_string("<style>@import url(x.css);</style>"), "@import"),
+    ("no size", b'<svg xmlns="http://www.w3.org/2000/svg"><circle r="3"/></svg>', "viewBox"),
+    ("uniform png", png_bytes(np.full((64, 64), 255, np.uint8)), "uniform"),
+    ("uniform black png", png_bytes(np.zeros((64, 64), np.uint8)), "uniform"),
+    ("tiny png", png_bytes(np.zeros((4, 4), np.uint8)), "at least"),
+    ("huge png", png_header_only(20000, 20000), "pixels"),
+    ("random bytes", bytes(np.random.default_rng(0).integers(0, 256, 2000, dtype=np.uint8)), "format"),
+]
+
+
+@pytest.mark.parametrize("name,data,message", BAD_INPUTS, ids=[b[0] for b in BAD_INPUTS])
+def test_bad_input_bytes_raise_one_line_input_error(name, data, message):
+    with pytest.raises(InputError, match=message) as info:
+        read_icon(data)
+    assert "\n" not in str(info.value)
+
+
+def test_random_bytes_named_png_are_refused(tmp_path):
+    path = tmp_path / "noise.png"
+    path.write_bytes(bytes(np.random.default_rng(1).integers(0, 256, 5000, dtype=np.uint8)))
+    with pytest.raises(InputError, match="noise.png: not a valid PNG"):
+        read_icon(path)
+
+
+def test_missing_file_and_folder(tmp_path):
+    with pytest.raises(InputError, match="no such file"):
+        read_icon(tmp_path / "missing.svg")
+    with pytest.raises(InputError, match="not a regular file"):
+        read_icon(tmp_path)
+
+
+def test_svg_is_sanitized_and_scripts_dropped():
+    icon = read_icon(svg_string('<circle cx="5" cy="5" r="3"/>', "<script>alert(1)</script>"))
+    assert b"script" not in icon.svg_bytes
+    assert any("script" in w for w in icon.warnings)
+
+
+def test_view_box_and_stroke_width_are_read():
+    icon = read_icon(
+        b'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 24 24" fill="none" stroke="currentColor" '
+        b'stroke-width="2"><path d="M4 4h16v16H4z"/><circle cx="12" cy="12" r="3"/></svg>'
+    )
+    assert icon.view_box == (0.0, 0.0, 24.0, 24.0)
+    assert icon.stroke_width_user == 2.0
+
+
+def test_dark_background_png_is_inverted_with_a_warning():
+    img = np.zeros((64, 64), np.uint8)
+    img[20:40, 20:40] = 255
+    icon = read_icon(png_bytes(img))
+    assert icon.image[30, 30] > 0.9 and icon.image[2, 2] < 0.1
+    assert any("dark background" in w for w in icon.warnings)

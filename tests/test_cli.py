@@ -1,0 +1,157 @@
+"""The command line: outputs, the output contract, exit codes and bad input."""
+
+import json
+import re
+import xml.etree.ElementTree as ET
+
+import numpy as np
+import pytest
+
+from semlayer.cli import main
+from semlayer.stages.rasterize import make_canvas, render_svg
+from tests.conftest import iou, svg_string
+
+ICON = svg_string(
+    '<circle cx="200" cy="256" r="110"/>',
+    '<rect x="250" y="130" width="200" height="250"/>',
+    '<circle cx="350" cy="255" r="40"/>',
+    view_box="0 0 512 512",
+)
+
+
+@pytest.fixture
+def icon_file(tmp_path):
+    path = tmp_path / "icon.svg"
+    path.write_bytes(ICON)
+    return path
+
+
+def ink_of(svg: bytes) -> np.ndarray:
+    return render_svg(svg, make_canvas((0, 0, 512, 512), 512)) >= 0.5
+
+
+def test_decompose_writes_a_layered_svg_report_and_preview(icon_file, tmp_path, capsys):
+    out, report, preview = tmp_path / "out.svg", tmp_path / "out.json", tmp_path / "prev.png"
+    code = main(["decompose", str(icon_file), "-o", str(out), "--json", str(report), "--preview", str(preview)])
+    assert code == 0
+    root = ET.fromstring(out.read_bytes())
+    assert root.attrib["viewBox"] == "0 0 512 512"
+    paths = [e for e in root.iter() if e.tag.endswith("path")]
+    assert len(paths) == 3
+    assert all(p.attrib["data-part"] for p in paths)
+    assert all(p.attrib["stroke-linejoin"] == "round" and p.attrib["stroke-linecap"] == "round" for p in paths)
+    assert {p.attrib["fill"] for p in paths} == {"#fff"}
+    # Rendering the output reproduces the input drawing.
+    assert iou(ink_of(out.read_bytes()), ink_of(ICON)) > 0.95
+    data = json.loads(report.read_text())
+    assert [p["order"] for p in data["parts"]] == [0, 1, 2]
+    assert [str(p["id"]) for p in data["parts"]] == [p.attrib["data-part"] for p in paths]
+    circle = max(data["parts"], key=lambda p: p["completion_added_area"])
+    assert circle["order"] == 0 and circle["completion_added_area"] > 3000
+    for key in ("bbox", "visible_area", "complete_area", "fragments"):
+        assert key in data["parts"][0]
+    assert set(data["timings"]) >= {"rasterize", "segment", "complete", "merge", "order", "vectorize"}
+    assert data["stroke_width"] == pytest.approx(6.0, abs=0.1)
+    assert preview.read_bytes().startswith(b"\x89PNG")
+
+
+def test_output_to_stdout(icon_file, capsys):
+    assert main(["decompose", str(icon_file), "-o", "-", "-q"]) == 0
+    assert capsys.readouterr().out.startswith("<svg")
+
+
+def test_png_input_gives_the_same_layers(icon_file, tmp_path):
+    import skia
+
+    png = tmp_path / "icon.png"
+    from semlayer.io.read import read_icon
+    from semlayer.stages.rasterize import rasterize
+
+    cov = rasterize(read_icon(icon_file)).coverage
+    gray = np.clip(255 - cov * 255, 0, 255).astype(np.uint8)
+    skia.Image.fromarray(np.dstack([gray, gray, gray, np.full_like(gray, 255)])).save(str(png), skia.kPNG)
+    out_svg, out_png = tmp_path / "a.svg", tmp_path / "b.svg"
+    assert main(["decompose", str(icon_file), "-o", str(out_svg), "-q"]) == 0
+    assert main(["decompose", str(png), "-o", str(out_png), "-q"]) == 0
+    assert out_png.read_text().count("<path") == out_svg.read_text().count("<path") == 3
+    assert iou(ink_of(out_png.read_bytes()), ink_of(out_svg.read_bytes())) > 0.93
+
+
+@pytest.mark.parametrize(
+    "content,message",
+    [
+        (b"<svg xmlns='http://www.w3.org/2000/svg' viewBox='0 0 10 10'><circle", "malformed SVG"),
+        (svg_string('<rect width="5" height="5" stroke="none" fill="#fff"/>'), "draws nothing"),
+        (b"\x89PNG\r\n\x1a\nthis is not really a png", "not a readable image"),
+        (b"", "empty"),
+    ],
+)
+def test_bad_input_exits_2_with_one_line_and_no_output(tmp_path, capsys, content, message):
+    src = tmp_path / "bad.svg"
+    src.write_bytes(content)
+    out = tmp_path / "out.svg"
+    report = tmp_path / "out.json"
+    assert main(["decompose", str(src), "-o", str(out), "--json", str(report)]) == 2
+    err = capsys.readouterr().err
+    assert message in err and err.count("\n") == 1 and "Traceback" not in err
+    assert not out.exists() and not report.exists()
+    assert list(tmp_path.iterdir()) == [src]  # no temporary files left either
+
+
+def test_failed_run_leaves_an_existing_output_untouched(tmp_path):
+    src = tmp_path / "bad.svg"
+    src.write_bytes(b"<svg")
+    out = tmp_path / "out.svg"
+    out.write_text("previous")
+    assert main(["decompose", str(src), "-o", str(out)]) == 2
+    assert out.read_text() == "previous"
+
+
+def test_never_overwrites_the_input(icon_file, capsys):
+    before = icon_file.read_bytes()
+    assert main(["decompose", str(icon_file), "-o", str(icon_file)]) == 2
+    assert "overwrite the input" in capsys.readouterr().err
+    assert icon_file.read_bytes() == before
+
+
+def test_input_is_not_modified(icon_file, tmp_path):
+    before = icon_file.read_bytes()
+    assert main(["decompose", str(icon_file), "-o", str(tmp_path / "o.svg"), "-q"]) == 0
+    assert icon_file.read_bytes() == before
+
+
+def test_missing_input_and_missing_output_folder(tmp_path, capsys):
+    assert main(["decompose", str(tmp_path / "none.svg"), "-o", str(tmp_path / "o.svg")]) == 2
+    assert "no such file" in capsys.readouterr().err
+    src = tmp_path / "i.svg"
+    src.write_bytes(ICON)
+    assert main(["decompose", str(src), "-o", str(tmp_path / "nofolder" / "o.svg")]) == 2
+    assert "does not exist" in capsys.readouterr().err
+
+
+def test_solid_glyph_gives_output_with_a_warning(tmp_path, capsys):
+    src = tmp_path / "glyph.svg"
+    src.write_bytes(
+        b'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 24 24"><path d="M4 4h16v16H4z"/></svg>'
+    )
+    out = tmp_path / "o.svg"
+    assert main(["decompose", str(src), "-o", str(out)]) == 0
+    assert "does not look like line art" in capsys.readouterr().err
+    assert out.read_text().count("<path") >= 1
+
+
+def test_backend_selection_and_errors(icon_file, tmp_path, capsys):
+    out = tmp_path / "o.svg"
+    assert main(["decompose", str(icon_file), "-o", str(out), "--backend", "complete=none", "-q"]) == 0
+    assert main(["decompose", str(icon_file), "-o", str(out), "--backend", "segment=nope"]) == 2
+    assert "unknown segment backend 'nope'" in capsys.readouterr().err
+    assert main(["decompose", str(icon_file), "-o", str(out), "--backend", "nonsense"]) == 2
+    assert main(["backends"]) == 0
+    listing = capsys.readouterr().out
+    assert re.search(r"segment: .*classical", listing) and "diffusion" in listing
+
+
+def test_usage_errors_exit_2(capsys):
+    assert main(["decompose"]) == 2
+    assert main(["frobnicate"]) == 2
+    assert main([]) == 2

@@ -181,7 +181,7 @@ def _read_bitmap(data: bytes, config: RasterConfig) -> SourceIcon:
     if float(coverage.max() - coverage.min()) < 0.2:
         raise InputError("image is uniform (no ink to decompose)")
     border = np.concatenate([coverage[0], coverage[-1], coverage[:, 0], coverage[:, -1]])
-    if float(np.median(border)) > 0.5:
+    if float(np.median(border)) > 0.5 and float(coverage.mean()) > 0.6:
         coverage = 1.0 - coverage
         warnings.append("image has a dark background; treated as light ink on dark, inverted")
     return SourceIcon(

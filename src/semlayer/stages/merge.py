@@ -16,11 +16,17 @@ def iou(a: np.ndarray, b: np.ndarray) -> float:
     return int(np.count_nonzero(a & b)) / union if union else 0.0
 
 
-def merge_fragments(parts: Sequence[AmodalPart], *, iou_threshold: float = 0.7) -> list[AmodalPart]:
+def merge_fragments(
+    parts: Sequence[AmodalPart], *, iou_threshold: float = 0.7, min_contact: int = 8
+) -> list[AmodalPart]:
     """Merge every pair of parts whose amodal IoU exceeds ``iou_threshold``, transitively.
 
     A merged part keeps the smallest id, unions the visible and amodal masks (and shapes),
-    and lists all fragment ids. Parts of different kinds are never merged.
+    and lists all fragment ids. Parts of different kinds are never merged, and neither are
+    parts whose visible masks touch along more than ``min_contact`` pixels: the fragments
+    of one object are seen apart, with an occluder between them, while two visible regions
+    that share a boundary are two parts (nested shapes and stacked stripes have a high
+    amodal IoU too, and merging them loses a layer).
 
     >>> import numpy as np
     >>> a = np.zeros((4, 4), bool); a[:, :3] = True
@@ -43,7 +49,9 @@ def merge_fragments(parts: Sequence[AmodalPart], *, iou_threshold: float = 0.7) 
         for j in range(i + 1, n):
             if parts[i].kind != parts[j].kind or not _boxes_overlap(boxes[i], boxes[j]):
                 continue
-            if iou(parts[i].amodal, parts[j].amodal) > iou_threshold:
+            if iou(parts[i].amodal, parts[j].amodal) > iou_threshold and not _touch(
+                parts[i].visible, parts[j].visible, min_contact
+            ):
                 group[find(j)] = find(i)
     members: dict[int, list[int]] = {}
     for i in range(n):
@@ -78,6 +86,16 @@ def merge_fragments(parts: Sequence[AmodalPart], *, iou_threshold: float = 0.7) 
             )
         )
     return merged
+
+
+def _touch(a: np.ndarray, b: np.ndarray, min_contact: int) -> bool:
+    """Whether more than ``min_contact`` pixels of ``b`` are 4-neighbours of ``a``."""
+    grown = a.copy()
+    grown[1:] |= a[:-1]
+    grown[:-1] |= a[1:]
+    grown[:, 1:] |= a[:, :-1]
+    grown[:, :-1] |= a[:, 1:]
+    return int(np.count_nonzero(grown & b)) > min_contact
 
 
 def _bbox(mask: np.ndarray) -> tuple[int, int, int, int] | None:

@@ -214,17 +214,29 @@ class ClassicalCompleter:
 
     @staticmethod
     def _labels(i: int, ring: np.ndarray, part_map: np.ndarray, w: float) -> np.ndarray:
+        """The part across the stroke at each vertex (-1: background).
+
+        Walking out along the normal from the centre line, the first pixel that is not
+        this part's decides: a neighbour's half of the stroke, or the background beyond
+        this part's own stroke (whose outer half segmentation gives to this part), or,
+        where two strokes merge into one thick line, whatever lies past it.
+        """
         t = geo.tangents_closed(ring, 2)
         normal = np.stack([t[:, 1], -t[:, 0]], axis=1)  # outward for positive area
         h, wd = part_map.shape
-        votes = []
-        for d in (max(0.75, 0.2 * w), max(1.25, 0.4 * w)):
-            q = ring + normal * d
+        lab = np.full(len(ring), -1, dtype=part_map.dtype)
+        pending = np.ones(len(ring), dtype=bool)
+        for d in np.arange(max(0.75, 0.2 * w), 1.5 * w + 1.5, 1.0):
+            q = ring[pending] + normal[pending] * d
             cols = np.clip(np.floor(q[:, 0]).astype(int), 0, wd - 1)
             rows = np.clip(np.floor(q[:, 1]).astype(int), 0, h - 1)
-            votes.append(part_map[rows, cols])
-        lab = np.where(votes[0] == votes[1], votes[0], np.maximum(votes[0], votes[1]))
-        lab = np.where(lab == i, -1, lab)
+            seen = part_map[rows, cols]
+            hit = seen != i
+            idx = np.flatnonzero(pending)[hit]
+            lab[idx] = seen[hit]
+            pending[idx] = False
+            if not pending.any():
+                break
         return lab
 
     # -- 2 ---------------------------------------------------------------------------

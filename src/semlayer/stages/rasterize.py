@@ -26,6 +26,10 @@ def render_svg(svg_bytes: bytes, canvas: Canvas) -> np.ndarray:
 
     import skia
 
+    from semlayer.io.svg_safe import SVG_NS, XLINK_NS
+
+    ET.register_namespace("", SVG_NS)  # serialize without ns0: prefixes (skia needs plain tags)
+    ET.register_namespace("xlink", XLINK_NS)
     root = ET.fromstring(svg_bytes)
     vx, vy, vw, vh = canvas.view_box
     root.set("viewBox", f"{vx} {vy} {vw} {vh}")

@@ -1,0 +1,605 @@
+"""Vectorization backends (step 6): a part's shape outline as cubic Bezier subpaths.
+
+- ``fit`` (:class:`FitVectorizer`, the default): sub-pixel contours of the part's shape,
+  corner detection and sharpening, then corner-aware least-squares cubic fitting within
+  ``tolerance`` pixels of what the pixel grid says about the boundary.
+- ``potrace`` (:class:`PotraceVectorizer`): the same shape mask traced by potrace
+  (``potracecffi`` when importable, else the pure-Python ``potracer``), its corner segments
+  converted to straight cubics.
+
+Both return the *shape* outline (the stroke centre line) in user units: stroking it with the
+drawing's stroke width (round joins and caps) paints the part's amodal region. Closed parts
+give closed subpaths (holes as extra subpaths, for an even-odd fill); open strokes give open
+centre lines; parts too thin to have an inside give closed rings that run along their centre
+line and back.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from semlayer.geometry import bezier as bz
+from semlayer.geometry.contours import (
+    MIN_CONTOUR_AREA,
+    band_distance,
+    Contour,
+    dilate,
+    mask_contours,
+    polyline_frame,
+    shape_from_painted,
+)
+from semlayer.geometry.polyline import (
+    CORNER_ANGLE_DEG,
+    dedupe,
+    detect_corners,
+    sharpen_corners,
+    turning_angles,
+)
+from semlayer.geometry.skeleton import (
+    SkeletonGraph,
+    extend_free_end,
+    pair_through_junctions,
+    refine_centre_line,
+    skeleton_graph,
+)
+from semlayer.types import AmodalPart, Drawing, VectorPath
+
+# ---------------------------------------------------------------------------------------
+# Tolerances and defaults (pixels unless stated)
+# ---------------------------------------------------------------------------------------
+DEFAULT_TOLERANCE = 0.35
+DECIMATE_SPACING = 2.0
+"""Polylines are thinned to about one vertex per this many pixels of arc (corners and ends
+kept) before fitting: marching squares gives about 1.3 vertices per pixel of outline and
+outlines often come at one per pixel, more than a fit needs; its cost grows with them."""
+DECIMATE_MIN_VERTICES = 60
+"""Smaller rings and lines keep all their vertices."""
+CORNER_WINDOW = 2.5
+"""Arc length on each side over which a contour's turning is measured for corners."""
+CORNER_CUT = 1.0
+"""Vertices within ``CORNER_CUT / cos(turn / 2)`` of a corner (smoothed away by the grid)
+are replaced by the intersection of the two sides' lines (at most 3 times this)."""
+CORNER_REACH = 4.0
+"""Arc length beyond the cut on each side used for those lines ..."""
+CORNER_MAX_REACH = 64.0
+"""... doubled up to this while the side stays straight."""
+STRAIGHT_RUN = 24.0
+"""Straight stretches at least this long get cubics (lines) of their own."""
+TANGENT_WINDOW = 2.5
+"""Arc length used for one-sided tangents at corners."""
+SLACK_SCALE = 1.0
+"""Share of a vertex's grid uncertainty (up to 0.5 px along the normal) added to the
+tolerance: the de-noised ring still carries the staircase where its runs are long (nearly
+horizontal and vertical stretches); with less of it fits chase those (more nodes, no better
+IoU on the benchmark masks)."""
+TRUST_SLACK = 0.25
+"""Raw vertices with slack below this are blended into the de-noised ring (fully at 0)."""
+SKELETON_SLACK = 0.15
+"""Extra tolerance of de-noised centre-line (skeleton pixel) vertices (a thinned staircase
+strays up to half a pixel from the true centre line; its smoothed copy less)."""
+SKELETON_CORNER_WINDOW = 6.0
+"""Corner window on skeleton staircases, whose one-pixel steps turn too much over less."""
+SKELETON_CORNER_CUT = 2.0
+"""Skeleton vertices within this of a corner are replaced by the sides' intersection."""
+CROP_MARGIN = 3
+THIN_COVER_SLACK = 0.75
+"""Painted pixels farther than ``w / 2`` plus this from the fitted shape are not covered."""
+THIN_SHAPE_SHARE = 0.05
+"""A shape with less area than this share of the painted region counts as none (the part is
+all stroke, as thin parts are)."""
+THIN_MIN_AREA = 0.5
+"""Uncovered painted pieces of at least this times ``w^2`` get a centre-line ring."""
+SPUR_PRUNE = 1.0
+"""Skeleton spurs shorter than this times the stroke width are dropped."""
+DOT_RADIUS = 0.5
+"""Radius of the ring standing for a part whose centre line is a single point."""
+
+_OPTIONS = ("corner_window", "corner_angle", "sharpen_corners", "compare_potrace", "min_area")
+
+
+def _thin_out(pts: np.ndarray, corners: np.ndarray, *, closed: bool) -> np.ndarray:
+    """Indices of the vertices kept for fitting: about one per :data:`DECIMATE_SPACING`
+    of arc, plus every corner and (open polylines) both ends. Sorted ``(K,)`` int64."""
+    n = len(pts)
+    if n < DECIMATE_MIN_VERTICES:
+        return np.arange(n)
+    d = np.diff(pts, axis=0)
+    s = np.concatenate([[0.0], np.cumsum(np.sqrt((d * d).sum(axis=1)))])
+    bins = np.floor(s / DECIMATE_SPACING).astype(np.int64)
+    keep = np.concatenate([[True], bins[1:] != bins[:-1]])
+    keep[np.asarray(corners, dtype=np.int64)] = True
+    if not closed:
+        keep[-1] = True
+    return np.flatnonzero(keep)
+
+
+def _perimeter(ring: np.ndarray) -> float:
+    d = np.diff(np.vstack([ring, ring[:1]]), axis=0)
+    return float(np.sqrt((d * d).sum(axis=1)).sum())
+
+
+def _check_part(drawing: Drawing, part: AmodalPart) -> None:
+    problems = []
+    shape = drawing.shape
+    for name in ("amodal", "shape"):
+        arr = getattr(part, name)
+        if arr is None:
+            continue
+        arr = np.asarray(arr)
+        if arr.dtype != bool or arr.shape != shape:
+            problems.append(f"part.{name} must be bool {shape}, got {arr.dtype} {arr.shape}")
+    if part.kind not in ("closed", "open", "thin"):
+        problems.append(f"part.kind must be 'closed', 'open' or 'thin', got {part.kind!r}")
+    if part.outline is not None:
+        for k, poly in enumerate(part.outline):
+            p = np.asarray(poly, dtype=np.float64)
+            if p.ndim != 2 or p.shape[1] != 2 or len(p) < 2 or not np.all(np.isfinite(p)):
+                problems.append(f"part.outline[{k}] must be finite (N >= 2, 2) points, got shape {p.shape}")
+    if not (math.isfinite(drawing.stroke_width) and drawing.stroke_width >= 0):
+        problems.append(f"drawing.stroke_width must be >= 0, got {drawing.stroke_width}")
+    if problems:
+        raise ValueError("cannot vectorize part %d: %s" % (part.id, "; ".join(problems)))
+
+
+def _crop_box(mask: np.ndarray, margin: int) -> tuple[slice, slice] | None:
+    """Bounding box of ``mask`` grown by ``margin`` (clipped to the array), or ``None``."""
+    rows = np.flatnonzero(mask.any(axis=1))
+    if len(rows) == 0:
+        return None
+    cols = np.flatnonzero(mask.any(axis=0))
+    h, w = mask.shape
+    r0, r1 = max(0, rows[0] - margin), min(h, rows[-1] + 1 + margin)
+    c0, c1 = max(0, cols[0] - margin), min(w, cols[-1] + 1 + margin)
+    return slice(int(r0), int(r1)), slice(int(c0), int(c1))
+
+
+def _to_user(chain: np.ndarray, drawing: Drawing, origin: np.ndarray) -> np.ndarray:
+    """Crop pixel coordinates ``(N, 4, 2)`` -> user units, keeping shared points shared."""
+    pix = chain.reshape(-1, 2) + origin
+    return drawing.canvas.to_user(pix).reshape(chain.shape)
+
+
+def _dot(center: np.ndarray, radius: float, closed: bool) -> np.ndarray:
+    """A tiny circle (closed, 4 cubics) or a short horizontal line (open) at ``center``."""
+    cx, cy = float(center[0]), float(center[1])
+    if not closed:
+        return bz.line_cubic(np.array([cx - radius, cy]), np.array([cx + radius, cy]))[None]
+    k = 4.0 / 3.0 * (math.sqrt(2.0) - 1.0) * radius
+    r = radius
+    pts = [
+        [[cx + r, cy], [cx + r, cy + k], [cx + k, cy + r], [cx, cy + r]],
+        [[cx, cy + r], [cx - k, cy + r], [cx - r, cy + k], [cx - r, cy]],
+        [[cx - r, cy], [cx - r, cy - k], [cx - k, cy - r], [cx, cy - r]],
+        [[cx, cy - r], [cx + k, cy - r], [cx + r, cy - k], [cx + r, cy]],
+    ]
+    out = np.array(pts, dtype=np.float64)
+    out[-1, 3] = out[0, 0]
+    return out
+
+
+class FitVectorizer:
+    """Sub-pixel contour tracing and corner-aware cubic fitting (the default backend).
+
+    ``tolerance``: the largest distance in pixels between the curves and the traced outline,
+    beyond what the pixel grid leaves unknown (``SLACK_SCALE`` of each contour vertex's
+    half-pixel uncertainty along the normal). Options: ``corner_window`` (px),
+    ``corner_angle`` (degrees), ``sharpen_corners`` (bool), ``compare_potrace`` (bool: also
+    trace with potrace and record its node count in ``stats["potrace_nodes"]``; slow with
+    the pure-Python port), ``min_area`` (px^2: smaller rings are dropped).
+    """
+
+    def __init__(self, tolerance: float = DEFAULT_TOLERANCE, **options: Any) -> None:
+        unknown = sorted(set(options) - set(_OPTIONS))
+        if unknown:
+            raise ValueError(f"unknown FitVectorizer options {unknown}; expected some of {list(_OPTIONS)}")
+        if not (isinstance(tolerance, (int, float)) and math.isfinite(tolerance) and tolerance > 0):
+            raise ValueError(f"tolerance must be a positive number of pixels, got {tolerance!r}")
+        self.tolerance = float(tolerance)
+        self.corner_window = float(options.get("corner_window", CORNER_WINDOW))
+        self.corner_angle = float(options.get("corner_angle", CORNER_ANGLE_DEG))
+        self.sharpen = bool(options.get("sharpen_corners", True))
+        self.compare_potrace = bool(options.get("compare_potrace", False))
+        self.min_area = float(options.get("min_area", MIN_CONTOUR_AREA))
+        if not (self.corner_window > 0 and 0 < self.corner_angle < 180 and self.min_area >= 0):
+            raise ValueError("corner_window must be > 0, corner_angle in (0, 180), min_area >= 0")
+
+    # -- protocol ----------------------------------------------------------------------
+    def vectorize(self, drawing: Drawing, part: AmodalPart) -> VectorPath:
+        """The part's shape outline in user units (see the module docstring)."""
+        _check_part(drawing, part)
+        w = float(drawing.stroke_width)
+        stats: dict[str, Any] = {"backend": "fit", "potrace_nodes": None, "thin_rings": 0, "corners": 0}
+        if part.outline is not None:
+            closed = part.kind != "open"
+            subpaths = [self._fit_polyline(np.asarray(p, np.float64), closed, stats) for p in part.outline]
+            subpaths = [s for s in subpaths if s is not None]
+            source = "outline"
+            origin = np.zeros(2)
+            shape_for_potrace = part.shape
+        elif part.kind == "open":
+            closed = False
+            subpaths, origin = self._open_part(part.amodal, w, stats)
+            source = "centre line"
+            shape_for_potrace = None
+        else:
+            closed = True
+            subpaths, origin, shape_for_potrace = self._closed_part(part, w, stats)
+            source = "shape" if part.shape is not None else "amodal"
+        user = tuple(_to_user(s, drawing, origin) for s in subpaths)
+        stats["nodes"] = int(sum(len(s) for s in user))
+        stats["subpaths"] = len(user)
+        stats["source"] = source
+        if self.compare_potrace and shape_for_potrace is not None:
+            stats["potrace_nodes"] = potrace_node_count(shape_for_potrace)
+        return VectorPath(subpaths=user, closed=closed, stats=stats)
+
+    # -- closed parts ------------------------------------------------------------------
+    def _closed_part(self, part: AmodalPart, w: float, stats: dict) -> tuple[list[np.ndarray], np.ndarray, np.ndarray | None]:
+        painted = part.amodal
+        given = part.shape is not None
+        margin = int(math.ceil(w / 2.0)) + CROP_MARGIN
+        box = _crop_box((part.shape | painted) if given else painted, margin)  # type: ignore[operator]
+        if box is None:
+            return [], np.zeros(2), None
+        rs, cs = box
+        origin = np.array([cs.start, rs.start], dtype=np.float64)
+        painted_c = painted[rs, cs]
+        shape_c = part.shape[rs, cs] if given else shape_from_painted(painted_c, w)  # type: ignore[index]
+        if shape_c.sum() < THIN_SHAPE_SHARE * painted_c.sum():
+            # Specks of inside in a part that is all stroke: one centre-line ring is the
+            # part; rings around the specks would only cut it up.
+            shape_c = np.zeros_like(shape_c)
+        subpaths = []
+        for contour in mask_contours(shape_c, min_area=self.min_area):
+            chain = self._fit_contour(contour, stats)
+            if chain is not None:
+                subpaths.append(chain)
+        # Pieces of the painted region that stroking the shape would miss (all of a thin
+        # part, or thin necks of a thicker one) get rings along their centre lines.
+        need_check = (not given) or part.kind == "thin" or not subpaths
+        if need_check and painted_c.any():
+            covered = dilate(shape_c, w / 2.0 + THIN_COVER_SLACK) if shape_c.any() else np.zeros_like(shape_c)
+            residual = painted_c & ~covered
+            if residual.sum() >= max(2.0, THIN_MIN_AREA * w * w):
+                rings = self._thin_rings(painted_c, residual, w, stats)
+                subpaths.extend(rings)
+        full_shape = None
+        if shape_c.any():
+            full_shape = np.zeros(painted.shape, dtype=bool)
+            full_shape[rs, cs] = shape_c
+        return subpaths, origin, full_shape
+
+    def _fit_contour(self, contour: Contour, stats: dict) -> np.ndarray | None:
+        """One closed chain for one ring: corners found and sharpened on the marching-squares
+        vertices, then the de-noised ring (anchors), thinned to a vertex per
+        ``DECIMATE_SPACING`` of arc plus the corners, fitted with each vertex's grid uncertainty as slack."""
+        pts, slack = contour.points, contour.slack
+        corners = detect_corners(pts, self.corner_window, closed=True, min_angle_deg=self.corner_angle)
+        if len(corners) and self.sharpen:
+            turn = turning_angles(pts, min(self.corner_window, _perimeter(pts) / 5.0), closed=True)[corners]
+            cut = np.minimum(CORNER_CUT / np.maximum(np.cos(turn / 2.0), 1e-3), 3.0 * CORNER_CUT)
+            pts, corners, src = sharpen_corners(
+                pts, corners, closed=True, cut=cut, reach=CORNER_REACH, max_reach=CORNER_MAX_REACH
+            )
+            slack = slack[src].copy()
+            slack[corners] = 0.0
+        if len(corners):
+            tangents, anchors = polyline_frame(pts, closed=True, corners=corners)
+        else:
+            tangents, anchors = contour.tangents, contour.anchors
+        stats["corners"] += int(len(corners))
+        idx = _thin_out(pts, corners, closed=True)
+        # Best estimate of each vertex: a raw vertex known to within a small slack (a step of
+        # a long staircase run) beats its smoothed neighbourhood, which the run still drags.
+        trust = np.clip(1.0 - slack / TRUST_SLACK, 0.0, 1.0)[:, None]
+        data = (anchors + trust * (pts - anchors))[idx]
+        corners = np.searchsorted(idx, corners)
+        if len(dedupe(data, closed=True)) < 3:
+            return None
+        return bz.fit_polyline(
+            data,
+            self.tolerance,
+            closed=True,
+            corners=corners,
+            slack=SLACK_SCALE * slack[idx],
+            tangents=tangents[idx],
+            tangent_window=TANGENT_WINDOW,
+            straight_run=STRAIGHT_RUN,
+        )
+
+    # -- centre lines ------------------------------------------------------------------
+    def _fit_polyline(
+        self, poly: np.ndarray, closed: bool, stats: dict, *, noisy: bool = False, allow_dot: bool = True
+    ) -> np.ndarray | None:
+        """Fit a pixel polyline: a given outline (``noisy=False``: fitted as it is, within
+        the tolerance) or a skeleton centre line (``noisy=True``: a staircase of pixel
+        centres, de-noised and fitted with :data:`SKELETON_SLACK`). A polyline that is a
+        single point gives a dot (``allow_dot``) or ``None``."""
+        if closed and len(poly) > 2 and np.all(poly[0] == poly[-1]):
+            poly = poly[:-1]
+        pts = dedupe(poly, closed=closed)
+        if len(pts) < (3 if closed else 2):
+            if allow_dot and len(pts) >= 1:
+                return _dot(pts[0], DOT_RADIUS, closed)
+            return None
+        if noisy:
+            window = max(self.corner_window, SKELETON_CORNER_WINDOW)
+            corners = detect_corners(pts, window, closed=closed, min_angle_deg=self.corner_angle)
+            if not closed and len(corners):
+                # Thinning leaves hooks at free ends: no corners there.
+                s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(pts, axis=0).T))])
+                corners = corners[(s[corners] > window) & (s[-1] - s[corners] > window)]
+            if len(corners) and self.sharpen:
+                # Thinning cuts a stroke's corners short: rebuild them from the sides.
+                pts, corners, _ = sharpen_corners(
+                    pts, corners, closed=closed, cut=SKELETON_CORNER_CUT, reach=CORNER_REACH, max_reach=CORNER_MAX_REACH
+                )
+            tangents, data = polyline_frame(pts, closed=closed, corners=corners)
+            idx = _thin_out(pts, corners, closed=closed)
+            data, tangents = data[idx], tangents[idx]
+            corners = np.searchsorted(idx, corners)
+            slack: np.ndarray | None = np.full(len(idx), SKELETON_SLACK)
+            if len(dedupe(data, closed=closed)) < (3 if closed else 2):
+                return _dot(pts[0], DOT_RADIUS, closed) if allow_dot else None
+        else:
+            corners = detect_corners(pts, self.corner_window, closed=closed, min_angle_deg=self.corner_angle)
+            tangents, _ = polyline_frame(pts, closed=closed, corners=corners)
+            idx = _thin_out(pts, corners, closed=closed)
+            data, tangents, slack = pts[idx], tangents[idx], None
+            corners = np.searchsorted(idx, corners)
+        stats["corners"] += int(len(corners))
+        return bz.fit_polyline(
+            data,
+            self.tolerance,
+            closed=closed,
+            corners=corners,
+            slack=slack,
+            tangents=tangents,
+            tangent_window=TANGENT_WINDOW,
+            straight_run=STRAIGHT_RUN,
+        )
+
+    def _edge_chains(self, graph: SkeletonGraph, stats: dict) -> list[np.ndarray | None]:
+        chains: list[np.ndarray | None] = []
+        for _, _, poly in graph.edges:
+            chains.append(self._fit_polyline(poly, False, stats, noisy=True, allow_dot=False))
+        return chains
+
+    def _thin_rings(self, painted: np.ndarray, residual: np.ndarray, w: float, stats: dict) -> list[np.ndarray]:
+        """Closed rings along the centre lines of the significant uncovered pieces."""
+        from scipy import ndimage as ndi
+
+        labels, n = ndi.label(residual, structure=np.ones((3, 3), bool))
+        if n == 0:
+            return []
+        areas = np.bincount(labels.ravel(), minlength=n + 1)[1:]
+        big = np.flatnonzero(areas >= max(2.0, THIN_MIN_AREA * w * w)) + 1
+        if len(big) == 0:
+            return []
+        keep = np.isin(labels, big)
+        # The thin piece with some of its surroundings, so that its centre line reaches
+        # into what the shape already covers.
+        region = painted & dilate(keep, w)
+        graph = _refine_graph(skeleton_graph(region, prune=SPUR_PRUNE * w), band_distance(painted, w / 2.0 + 2.0), w / 2.0)
+        rings = _euler_rings(graph, self._edge_chains(graph, stats))
+        if not graph.edges and len(graph.nodes):
+            rings = [_dot(p, DOT_RADIUS, True) for p in graph.nodes]
+        if not rings:
+            # A speck whose skeleton vanished: a dot at its centre of mass.
+            cy, cx = ndi.center_of_mass(keep)
+            rings = [_dot(np.array([cx + 0.5, cy + 0.5]), DOT_RADIUS, True)]
+        stats["thin_rings"] += len(rings)
+        return rings
+
+    def _open_part(self, painted: np.ndarray, w: float, stats: dict) -> tuple[list[np.ndarray], np.ndarray]:
+        margin = CROP_MARGIN
+        box = _crop_box(painted, margin)
+        if box is None:
+            return [], np.zeros(2)
+        rs, cs = box
+        origin = np.array([cs.start, rs.start], dtype=np.float64)
+        painted_c = painted[rs, cs]
+        graph = _refine_graph(skeleton_graph(painted_c, prune=SPUR_PRUNE * w), band_distance(painted_c, w / 2.0 + 2.0), w / 2.0)
+        lines = pair_through_junctions(graph)
+        out = []
+        for poly in lines:
+            chain = self._fit_polyline(poly, False, stats, noisy=True)
+            if chain is not None:
+                out.append(chain)
+        if not out and len(graph.nodes):
+            out = [_dot(p, DOT_RADIUS, False) for p in graph.nodes]
+        if not out:
+            from scipy import ndimage as ndi
+
+            cy, cx = ndi.center_of_mass(painted[rs, cs])
+            out = [_dot(np.array([cx + 0.5, cy + 0.5]), DOT_RADIUS, False)]
+        return out, origin
+
+
+def _refine_graph(graph: SkeletonGraph, distance: np.ndarray, half_width: float) -> SkeletonGraph:
+    """The graph with its edges moved onto the sub-pixel centre line
+    (:func:`semlayer.geometry.skeleton.refine_centre_line`); free ends move with their edge,
+    junctions stay, and every edge still starts and ends exactly at its nodes."""
+    if not graph.edges:
+        return graph
+    deg = graph.degree()
+    nodes = graph.nodes.copy()
+    refined = []
+    for a, b, poly in graph.edges:
+        if len(poly) < 3:
+            refined.append(poly.copy())
+            continue
+        tangents, _ = polyline_frame(poly, closed=False, passes=0)
+        new = refine_centre_line(poly, tangents, distance)
+        # Free ends: thinning stops short of a round cap's centre; march out to it.
+        if deg[a] == 1:
+            new[0] = extend_free_end(new[0], -tangents[0], distance, half_width)
+            nodes[a] = new[0]
+        if deg[b] == 1:
+            new[-1] = extend_free_end(new[-1], tangents[-1], distance, half_width)
+            nodes[b] = new[-1]
+        refined.append(new)
+    edges = []
+    for (a, b, _), new in zip(graph.edges, refined):
+        new = new.copy()
+        new[0] = nodes[a]
+        new[-1] = nodes[b]
+        edges.append((a, b, new))
+    return SkeletonGraph(nodes=nodes, edges=tuple(edges))
+
+
+def _euler_rings(graph: SkeletonGraph, chains: Sequence[np.ndarray | None]) -> list[np.ndarray]:
+    """One closed chain per connected part of the graph: every edge's fitted chain walked
+    forth and back (a depth-first tour), so the ring encloses no area of its own."""
+    incident: dict[int, list[int]] = {}
+    for k, (a, b, _) in enumerate(graph.edges):
+        if chains[k] is None:
+            continue
+        incident.setdefault(a, []).append(k)
+        if b != a:
+            incident.setdefault(b, []).append(k)
+    used = [False] * len(graph.edges)
+    rings = []
+    for root in sorted(incident):
+        if all(used[k] for k in incident[root]):
+            continue
+        parts: list[np.ndarray] = []
+        stack: list[tuple[int, int]] = [(root, 0)]  # (node, next incident position)
+        back: list[np.ndarray] = []
+        while stack:
+            v, pos = stack[-1]
+            lst = incident.get(v, [])
+            while pos < len(lst) and used[lst[pos]]:
+                pos += 1
+            if pos >= len(lst):
+                stack.pop()
+                if back:
+                    parts.append(back.pop())
+                continue
+            stack[-1] = (v, pos + 1)
+            k = lst[pos]
+            used[k] = True
+            a, b, _ = graph.edges[k]
+            chain = chains[k]
+            if chain is None:  # pragma: no cover - such edges are not incident to anything
+                raise RuntimeError("edge without a fitted chain in the tour")
+            fwd = chain if a == v else bz.reverse_chain(chain)
+            other = b if a == v else a
+            parts.append(fwd)
+            back.append(bz.reverse_chain(fwd))
+            stack.append((other, 0))
+        if parts:
+            ring = np.concatenate(parts, axis=0)
+            gaps = np.abs(ring[1:, 0] - ring[:-1, 3]).max(initial=0.0)
+            gaps = max(gaps, float(np.abs(ring[-1, 3] - ring[0, 0]).max()))
+            if gaps > 1e-9:  # pragma: no cover - edges start and end exactly at their nodes
+                raise RuntimeError(f"centre-line tour does not close (gap {gaps:.3g} px)")
+            rings.append(ring)
+    return rings
+
+
+# ---------------------------------------------------------------------------------------
+# potrace
+# ---------------------------------------------------------------------------------------
+def _potrace_chains(mask: np.ndarray) -> list[np.ndarray]:
+    """Trace a bool mask ``(H, W)`` with potrace's default settings: one closed cubic chain
+    per potrace curve, in pixel coordinates (x right, y down, pixel edges at integers);
+    corner segments become two straight cubics."""
+    m = np.ascontiguousarray(mask, dtype=bool)
+    chains: list[np.ndarray] = []
+    try:
+        import potracecffi  # type: ignore[import-not-found]
+    except ImportError:
+        potracecffi = None
+    if potracecffi is not None:  # pragma: no cover - not installed on the dev machine
+        state = potracecffi.trace(m.astype(np.uint8))
+        for path in potracecffi.iter_paths(state):
+            cur = np.array(potracecffi.curve_start_point(path.curve), dtype=np.float64)
+            segs = []
+            for c in potracecffi.iter_curve(path.curve):
+                end = np.array(c.c2, dtype=np.float64)
+                if c.tag == potracecffi.CORNER:
+                    v = np.array(c.c1, dtype=np.float64)
+                    segs += [bz.line_cubic(cur, v), bz.line_cubic(v, end)]
+                else:
+                    segs.append(np.stack([cur, np.array(c.c0), np.array(c.c1), end]))
+                cur = end
+            if segs:
+                chains.append(np.array(segs))
+    else:
+        import potrace  # the pure-Python potracer inverts its input: give it the complement
+
+        for curve in potrace.Bitmap(~m).trace():
+            sp = curve.start_point
+            cur = np.array([sp.x, sp.y], dtype=np.float64)
+            segs = []
+            for s in curve.segments:
+                end = np.array([s.end_point.x, s.end_point.y], dtype=np.float64)
+                if s.is_corner:
+                    v = np.array([s.c.x, s.c.y], dtype=np.float64)
+                    segs += [bz.line_cubic(cur, v), bz.line_cubic(v, end)]
+                else:
+                    segs.append(np.stack([cur, [s.c1.x, s.c1.y], [s.c2.x, s.c2.y], end]))
+                cur = end
+            if segs:
+                chains.append(np.array(segs, dtype=np.float64))
+    out = []
+    for ch in chains:
+        ch = ch.copy()
+        ch[1:, 0] = ch[:-1, 3]
+        ch[-1, 3] = ch[0, 0]
+        keep = np.abs(ch - ch[:, :1]).max(axis=(1, 2)) > 0
+        if keep.any():
+            out.append(ch[keep])
+    return out
+
+
+def potrace_node_count(mask: np.ndarray) -> int:
+    """Cubic segments potrace (default settings) makes of a bool mask: each corner counts
+    two (its two straight sides), as in potrace's own SVG output.
+
+    >>> m = np.zeros((20, 20), bool); m[5:15, 5:15] = True
+    >>> potrace_node_count(m)
+    8
+    """
+    return int(sum(len(c) for c in _potrace_chains(mask)))
+
+
+class PotraceVectorizer:
+    """potrace on the part's shape mask (``potracecffi`` if importable, else ``potracer``).
+
+    ``tolerance`` is accepted for the common constructor but potrace keeps its defaults
+    (``turdsize`` 2, ``alphamax`` 1, ``opttolerance`` 0.2). Open strokes and parts whose
+    shape is empty (too thin to have an inside) fall back to :class:`FitVectorizer`'s
+    centre lines.
+    """
+
+    def __init__(self, tolerance: float = DEFAULT_TOLERANCE, **options: Any) -> None:
+        if options:
+            raise ValueError(f"PotraceVectorizer takes no options, got {sorted(options)}")
+        if not (isinstance(tolerance, (int, float)) and math.isfinite(tolerance) and tolerance > 0):
+            raise ValueError(f"tolerance must be a positive number of pixels, got {tolerance!r}")
+        self.tolerance = float(tolerance)
+        self._fallback = FitVectorizer(tolerance)
+
+    def vectorize(self, drawing: Drawing, part: AmodalPart) -> VectorPath:
+        """potrace's outline of the part's shape (``part.shape``, else the amodal region
+        eroded by half the stroke width), in user units; ``part.outline`` is not used."""
+        _check_part(drawing, part)
+        if part.kind == "open":
+            path = self._fallback.vectorize(drawing, part)
+            return VectorPath(path.subpaths, path.closed, {**path.stats, "backend": "potrace (fit fallback)"})
+        w = float(drawing.stroke_width)
+        shape = part.shape if part.shape is not None else shape_from_painted(part.amodal, w)
+        chains = _potrace_chains(shape) if shape.any() else []
+        if not chains:
+            path = self._fallback.vectorize(drawing, part)
+            return VectorPath(path.subpaths, path.closed, {**path.stats, "backend": "potrace (fit fallback)"})
+        user = tuple(_to_user(c, drawing, np.zeros(2)) for c in chains)
+        nodes = int(sum(len(c) for c in user))
+        stats = {"backend": "potrace", "nodes": nodes, "potrace_nodes": nodes, "subpaths": len(user)}
+        return VectorPath(subpaths=user, closed=True, stats=stats)

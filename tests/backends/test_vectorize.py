@@ -1,0 +1,312 @@
+"""The ``fit`` and ``potrace`` vectorizers on masks rendered from exact shapes.
+
+Ground truth is drawn with skia: a shape's *shape* mask is its fill, its *painted* mask its
+fill plus a round stroke of the drawing's width, both at half coverage. Vector output is
+drawn back the same way (even-odd fill plus round stroke) to compare with the painted mask.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import skia
+
+from semlayer import registry
+from semlayer.backends.vectorize import FitVectorizer, PotraceVectorizer, potrace_node_count
+from semlayer.geometry import bezier as bz
+from semlayer.types import AmodalPart, Canvas, Drawing, SourceIcon, VectorPath
+
+SIZE = 200
+STROKE = 6.0
+TOLERANCE = 0.35
+GRID = 0.5
+"""What a bool mask leaves unknown about where its boundary crosses between two pixel
+centres; with long flat runs near the top, bottom and sides of a circle, a smooth curve
+cannot tell which way the circle went either."""
+
+
+def make_drawing(size: int = SIZE, stroke: float = STROKE, scale: float = 1.0, offset=(0.0, 0.0)) -> Drawing:
+    canvas = Canvas(size, size, (offset[0], offset[1], size * scale, size * scale), scale, offset)
+    z = np.zeros((size, size), np.float32)
+    return Drawing(
+        coverage=z, ink=z > 0.5, canvas=canvas, stroke_width=stroke, source=SourceIcon("raster", canvas.view_box)
+    )
+
+
+def _draw(path: skia.Path, *, fill: bool, stroke: float | None, size: int = SIZE) -> np.ndarray:
+    surface = skia.Surface(size, size)
+    canvas = surface.getCanvas()
+    canvas.clear(skia.ColorWHITE)
+    if fill:
+        canvas.drawPath(path, skia.Paint(Color=skia.ColorBLACK, Style=skia.Paint.kFill_Style, AntiAlias=True))
+    if stroke:
+        paint = skia.Paint(
+            Color=skia.ColorBLACK,
+            Style=skia.Paint.kStroke_Style,
+            StrokeWidth=stroke,
+            StrokeCap=skia.Paint.kRound_Cap,
+            StrokeJoin=skia.Paint.kRound_Join,
+            AntiAlias=True,
+        )
+        canvas.drawPath(path, paint)
+    return surface.makeImageSnapshot().toarray()[..., 0] < 128
+
+
+def masks(path: skia.Path, stroke: float = STROKE, *, open_stroke: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """``(shape, painted)`` of a path in pixel units."""
+    shape = np.zeros((SIZE, SIZE), bool) if open_stroke else _draw(path, fill=True, stroke=None)
+    painted = _draw(path, fill=not open_stroke, stroke=stroke)
+    return shape, painted
+
+
+def render(vp: VectorPath, drawing: Drawing) -> np.ndarray:
+    sk = skia.Path()
+    sk.setFillType(skia.PathFillType.kEvenOdd)
+    for sub in vp.subpaths:
+        pix = drawing.canvas.to_pixels(sub.reshape(-1, 2)).reshape(sub.shape)
+        sk.moveTo(*pix[0, 0])
+        for seg in pix:
+            sk.cubicTo(*seg[1], *seg[2], *seg[3])
+        if vp.closed:
+            sk.close()
+    return _draw(sk, fill=vp.closed, stroke=drawing.stroke_width, size=drawing.canvas.width)
+
+
+def iou(a: np.ndarray, b: np.ndarray) -> float:
+    return float((a & b).sum() / max(1, (a | b).sum()))
+
+
+def circle(cx: float, cy: float, r: float) -> skia.Path:
+    p = skia.Path()
+    p.addCircle(cx, cy, r)
+    return p
+
+
+def rect(x0: float, y0: float, x1: float, y1: float, radius: float = 0.0) -> skia.Path:
+    p = skia.Path()
+    p.addRRect(skia.RRect.MakeRectXY(skia.Rect.MakeLTRB(x0, y0, x1, y1), radius, radius))
+    return p
+
+
+def polygon(points) -> skia.Path:
+    p = skia.Path()
+    p.moveTo(*points[0])
+    for q in points[1:]:
+        p.lineTo(*q)
+    p.close()
+    return p
+
+
+def star(cx: float, cy: float, r_out: float, r_in: float, n: int = 5) -> skia.Path:
+    t = -np.pi / 2 + np.arange(2 * n) * np.pi / n
+    r = np.where(np.arange(2 * n) % 2 == 0, r_out, r_in)
+    return polygon([(float(cx + a * math.cos(b)), float(cy + a * math.sin(b))) for a, b in zip(r, t)])
+
+
+def part(painted: np.ndarray, shape: np.ndarray | None = None, kind: str = "closed", outline=None) -> AmodalPart:
+    return AmodalPart(id=1, visible=painted, amodal=painted, kind=kind, shape=shape, outline=outline)  # type: ignore[arg-type]
+
+
+def pixel_subpaths(vp: VectorPath, drawing: Drawing) -> list[np.ndarray]:
+    return [drawing.canvas.to_pixels(s.reshape(-1, 2)).reshape(s.shape) for s in vp.subpaths]
+
+
+def check_well_formed(vp: VectorPath) -> None:
+    assert vp.subpaths
+    for sub in vp.subpaths:
+        assert sub.ndim == 3 and sub.shape[1:] == (4, 2) and sub.dtype == np.float64
+        assert np.all(np.isfinite(sub))
+        bz.check_chain(sub, closed=vp.closed)  # shared end points, closure, no zero-length segment
+    assert vp.stats["nodes"] == vp.node_count
+
+
+def _radial_deviation(vp: VectorPath, d: Drawing, cx: float, cy: float, r: float) -> np.ndarray:
+    pts = bz.evaluate(np.concatenate(pixel_subpaths(vp, d)), np.linspace(0, 1, 40)).reshape(-1, 2)
+    return np.hypot(pts[:, 0] - cx, pts[:, 1] - cy) - r
+
+
+# -- closed parts -------------------------------------------------------------------------
+@pytest.mark.parametrize("given_shape", [True, False], ids=["shape", "amodal"])
+def test_disk_outline_follows_the_circle_and_restrokes_the_painted_disk(given_shape):
+    cx, cy, r = 100.3, 99.6, 60.2
+    shape, painted = masks(circle(cx, cy, r))
+    d = make_drawing()
+    vp = FitVectorizer().vectorize(d, part(painted, shape if given_shape else None))
+    check_well_formed(vp)
+    assert vp.closed and len(vp.subpaths) == 1
+    dev = _radial_deviation(vp, d, cx, cy, r)
+    # Within the tolerance of the true circle, up to what the pixel grid leaves unknown.
+    assert np.abs(dev).max() < TOLERANCE + GRID
+    assert abs(dev.mean()) < 0.2
+    # potrace, on the same mask, strays at least as far.
+    potrace = PotraceVectorizer().vectorize(d, part(painted, shape if given_shape else None))
+    assert np.abs(dev).max() <= np.abs(_radial_deviation(potrace, d, cx, cy, r)).max() + 0.05
+    assert iou(render(vp, d), painted) > 0.98
+    assert vp.node_count <= 6
+
+
+def test_square_keeps_sharp_corners():
+    shape, painted = masks(rect(50, 60, 150, 140))
+    d = make_drawing()
+    vp = FitVectorizer().vectorize(d, part(painted))
+    check_well_formed(vp)
+    (sub,) = pixel_subpaths(vp, d)
+    assert len(sub) == 4  # four straight sides
+    for seg in sub:
+        np.testing.assert_allclose(seg[1], seg[0] + (seg[3] - seg[0]) / 3, atol=1e-9)
+    corners = sorted(map(tuple, sub[:, 0].tolist()))
+    np.testing.assert_allclose(corners, [(50, 60), (50, 140), (150, 60), (150, 140)], atol=0.3)
+    assert vp.stats["corners"] == 4
+    assert iou(render(vp, d), painted) > 0.99
+
+
+def test_rotated_rectangle_and_star_have_straight_sides():
+    c, s = math.cos(math.radians(20)), math.sin(math.radians(20))
+    corners = [(100 + x * c - y * s, 100 + x * s + y * c) for x, y in [(-70, -35), (70, -35), (70, 35), (-70, 35)]]
+    shape, painted = masks(polygon(corners))
+    d = make_drawing()
+    vp = FitVectorizer().vectorize(d, part(painted, shape))
+    (sub,) = pixel_subpaths(vp, d)
+    assert len(sub) == 4
+    got = np.array(sorted(map(tuple, sub[:, 0].tolist())))
+    np.testing.assert_allclose(got, np.array(sorted(corners)), atol=0.35)
+    shape, painted = masks(star(100, 100, 90, 40))
+    vp = FitVectorizer().vectorize(d, part(painted, shape))
+    assert vp.node_count == 10 and vp.stats["corners"] == 10
+    assert iou(render(vp, d), painted) > 0.98
+
+
+def test_ring_gives_an_outer_subpath_and_a_hole():
+    ring = circle(100.2, 99.7, 70)
+    ring.addCircle(100.2, 99.7, 40)
+    ring.setFillType(skia.PathFillType.kEvenOdd)
+    shape, painted = masks(ring)
+    d = make_drawing()
+    vp = FitVectorizer().vectorize(d, part(painted))
+    check_well_formed(vp)
+    assert len(vp.subpaths) == 2
+    outer, hole = pixel_subpaths(vp, d)
+    for sub, r in ((outer, 70), (hole, 40)):
+        pts = bz.evaluate(sub, np.linspace(0, 1, 20)).reshape(-1, 2)
+        assert np.abs(np.hypot(pts[:, 0] - 100.2, pts[:, 1] - 99.7) - r).max() < TOLERANCE + GRID
+    # Outer clockwise on screen, the hole the other way (either is fine for even-odd).
+    area = lambda sub: 0.5 * np.sum(sub[:, 0, 0] * sub[:, 3, 1] - sub[:, 3, 0] * sub[:, 0, 1])  # noqa: E731
+    assert area(outer) > 0 > area(hole)
+    assert iou(render(vp, d), painted) > 0.98
+
+
+def test_thin_part_becomes_a_ring_along_its_centre_line():
+    # A closed part so thin that it is all ink: a short bar as wide as the stroke.
+    line = skia.Path()
+    line.moveTo(40, 90)
+    line.lineTo(160, 110)
+    _, painted = masks(line, open_stroke=True)
+    d = make_drawing()
+    vp = FitVectorizer().vectorize(d, part(painted, kind="thin"))
+    check_well_formed(vp)
+    assert vp.closed and vp.stats["thin_rings"] >= 1
+    assert iou(render(vp, d), painted) > 0.95
+    (sub,) = pixel_subpaths(vp, d)
+    assert sub[:, [0, 3]].reshape(-1, 2)[:, 0].min() == pytest.approx(40, abs=0.8)
+
+
+# -- open strokes ---------------------------------------------------------------------------
+def test_open_stroke_gives_an_open_centre_line():
+    stroke = skia.Path()
+    stroke.moveTo(30, 40)
+    stroke.lineTo(150, 50)
+    stroke.lineTo(160, 170)
+    _, painted = masks(stroke, open_stroke=True)
+    d = make_drawing()
+    vp = FitVectorizer().vectorize(d, part(painted, kind="open"))
+    check_well_formed(vp)
+    assert not vp.closed and len(vp.subpaths) == 1
+    (sub,) = pixel_subpaths(vp, d)
+    ends = sorted([tuple(sub[0, 0]), tuple(sub[-1, 3])])
+    np.testing.assert_allclose(ends, [(30, 40), (160, 170)], atol=0.8)
+    assert len(sub) <= 3  # two sides (and at most one extra piece)
+    assert iou(render(vp, d), painted) > 0.95
+
+
+# -- inputs given as outlines --------------------------------------------------------------
+def test_given_outline_takes_precedence():
+    t = np.linspace(0, 2 * np.pi, 200, endpoint=False)
+    ring = np.stack([100 + 50 * np.cos(t), 100 + 30 * np.sin(t)], axis=1)
+    _, painted = masks(circle(100, 100, 10))  # deliberately unrelated: the outline wins
+    d = make_drawing()
+    vp = FitVectorizer().vectorize(d, part(painted, outline=(ring,)))
+    check_well_formed(vp)
+    assert vp.stats["source"] == "outline"
+    (sub,) = pixel_subpaths(vp, d)
+    assert bz.fit_error(sub, ring) <= TOLERANCE + 1e-9
+    assert len(sub) <= 6
+
+
+# -- coordinates -----------------------------------------------------------------------------
+def test_user_units_follow_the_canvas_mapping():
+    shape, painted = masks(rect(50, 60, 150, 140, 20))
+    pixel = FitVectorizer().vectorize(make_drawing(), part(painted))
+    scaled = make_drawing(scale=0.12, offset=(-3.0, 7.5))
+    user = FitVectorizer().vectorize(scaled, part(painted))
+    assert user.node_count == pixel.node_count
+    for a, b in zip(pixel.subpaths, user.subpaths):
+        np.testing.assert_allclose(b, a * 0.12 + np.array([-3.0, 7.5]), atol=1e-9)
+    check_well_formed(user)
+    box = bz.bounding_box(np.concatenate(user.subpaths))
+    np.testing.assert_allclose(box[:, 0].min(axis=0), [-3.0 + 0.12 * 50, 7.5 + 0.12 * 60], atol=0.12 * 0.5)
+    np.testing.assert_allclose(box[:, 1].max(axis=0), [-3.0 + 0.12 * 150, 7.5 + 0.12 * 140], atol=0.12 * 0.5)
+
+
+# -- against potrace -----------------------------------------------------------------------
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda: circle(100.3, 99.6, 70),
+        lambda: rect(30, 50, 170, 150, 25),
+        lambda: star(100, 100, 90, 40),
+        lambda: rect(40, 40, 160, 160),
+    ],
+    ids=["disk", "rounded-rect", "star", "square"],
+)
+def test_fit_needs_no_more_nodes_than_potrace(make):
+    shape, painted = masks(make())
+    d = make_drawing()
+    fit = FitVectorizer(compare_potrace=True).vectorize(d, part(painted, shape))
+    assert fit.stats["potrace_nodes"] == potrace_node_count(shape)
+    assert fit.node_count <= fit.stats["potrace_nodes"]
+    assert iou(render(fit, d), painted) > 0.98
+
+
+def test_potrace_backend_traces_the_shape():
+    shape, painted = masks(rect(40, 50, 160, 150))
+    d = make_drawing(scale=0.5, offset=(10.0, 0.0))
+    vp = PotraceVectorizer().vectorize(d, part(painted, shape))
+    check_well_formed(vp)
+    assert vp.stats["backend"] == "potrace"
+    assert vp.node_count == 8  # potrace: four corners, each two straight cubics
+    pts = np.concatenate(vp.subpaths).reshape(-1, 2)
+    np.testing.assert_allclose(pts.min(axis=0), [10 + 0.5 * 40, 0.5 * 50], atol=0.01)
+    np.testing.assert_allclose(pts.max(axis=0), [10 + 0.5 * 160, 0.5 * 150], atol=0.01)
+    assert iou(render(vp, d), painted) > 0.98
+    # Open strokes have nothing to trace: the fit backend's centre line stands in.
+    line = skia.Path()
+    line.moveTo(30, 30)
+    line.lineTo(170, 60)
+    _, painted = masks(line, open_stroke=True)
+    vp = PotraceVectorizer().vectorize(make_drawing(), part(painted, kind="open"))
+    assert not vp.closed and "fallback" in vp.stats["backend"]
+
+
+# -- construction -----------------------------------------------------------------------------
+def test_registry_builds_both_backends_and_options_are_checked():
+    assert isinstance(registry.create("vectorize", "fit", tolerance=0.2), FitVectorizer)
+    assert isinstance(registry.create("vectorize", "potrace", tolerance=0.2), PotraceVectorizer)
+    with pytest.raises(ValueError, match="unknown FitVectorizer options"):
+        FitVectorizer(0.35, corner_angel=40)
+    with pytest.raises(ValueError, match="tolerance"):
+        FitVectorizer(-1.0)
+    d = make_drawing()
+    with pytest.raises(ValueError, match="part.amodal must be bool"):
+        FitVectorizer().vectorize(d, part(np.zeros((10, 10), bool)))

@@ -69,10 +69,15 @@ class ClassicalCompleter:
     """Visible spans are cut back by ``trim * w`` at hidden spans (the junction corner)."""
     tangent_window: float = 2.5
     """Tangents at span ends are measured over ``tangent_window * w``."""
-    merge_cost: float = 0.75
+    merge_cost: float = 1.5
     """Extra cost of joining two different fragments (prefers closing a fragment alone)."""
+    relatable_angle: float = 60.0
+    """Degrees: two fragments' ends can be joined only if each end's tangent points within
+    this angle of the line to the other end (Kellman and Shipley's relatability)."""
     ellipse_tolerance: float = 0.09
     """Ellipse prior: max distance of visible outline points, as a share of ``w`` (plus 0.7 px)."""
+    hiding_scale: float = 8.0
+    """Bridge-cost difference that counts as one vote in the good-continuation cue."""
     use_ellipse: bool = True
     use_corners: bool = True
 
@@ -97,8 +102,12 @@ class ClassicalCompleter:
 
         # 2. Junction votes -> provisional order.
         votes = np.zeros((n, n))
+        transitions = []
         for c in contours.values():
-            self._vote(c, votes, w)
+            self._region_votes(c, votes)
+            transitions.extend(self._transitions(c, w))
+        self._junction_votes(transitions, votes, w)
+        self._hiding_votes(contours, votes, w)
         rank = self._provisional_rank(parts, votes)
 
         # 3. Visible spans, hidden spans and their ends.
@@ -125,7 +134,11 @@ class ClassicalCompleter:
                 continue
             top = max(rank[k], rank[m])
             room[(k, m)] = (ranks > top) | own_ink[k] | own_ink[m]
-        objects = self._assemble(contours, exits, entries, blocks, room, w)
+        touching = set()
+        for k, m in pairs:
+            if k != m and _touch(parts[k].mask, parts[m].mask):
+                touching.update({(k, m), (m, k)})
+        objects = self._assemble(contours, exits, entries, blocks, room, w, frozenset(touching))
 
         # 5. Shapes, priors, constraint -> amodal masks.
         done: set[int] = set()
@@ -240,45 +253,150 @@ class ClassicalCompleter:
         return lab
 
     # -- 2 ---------------------------------------------------------------------------
-    def _vote(self, c: _Contour, votes: np.ndarray, w: float) -> None:
+    def _region_votes(self, c: _Contour, votes: np.ndarray) -> None:
+        """Enclosure cues: a part whose outline borders other parts all round lies on top
+        of the one it borders most (all of it: enclosed)."""
         i = c.part
         runs = c.runs
         if len(runs) == 1:
             lab = runs[0][2]
-            if lab >= 0:  # enclosed by a single part: lies on top of it
+            if lab >= 0:
                 votes[i, lab] += 3.0
             return
         if all(lab >= 0 for _, _, lab in runs):
-            # Surrounded by other parts (no background on its outline): it most likely lies
-            # on the part it borders most, the rest being parts above both.
             share: dict[int, float] = {}
             for start, end, lab in runs:
                 share[lab] = share.get(lab, 0.0) + c.s[end] - c.s[start]
             best = max(share, key=share.get)
             votes[i, best] += 3.0 * share[best] / c.s[-1]
+
+    def _transitions(self, c: _Contour, w: float) -> list[tuple[int, np.ndarray, float, int, int]]:
+        """``(part, position, turn in degrees, label before, label after)`` at each place
+        where the neighbour across the outline changes (turn > 0: convex)."""
+        if len(c.runs) < 2:
+            return []
         theta = _tangent_angles(c.pts)
         n = len(c.pts)
         total = c.s[-1]
         l1 = 1.0 * w
         l2 = l1 + max(2.0 * w, 8.0)
-        for r, (start, end, lab) in enumerate(runs):
-            prev = runs[r - 1]
-            a, b = prev[2], lab
+        out = []
+        for r, (start, end, lab) in enumerate(c.runs):
+            prev = c.runs[r - 1]
             tau = _turn_at(c, theta, start, prev, (start, end, lab), l1, l2, total, n)
-            if tau is None:
+            if tau is not None:
+                out.append((c.part, c.pts[start].copy(), math.degrees(tau), prev[2], lab))
+        return out
+
+    def _junction_votes(self, transitions, votes: np.ndarray, w: float) -> None:
+        """T-junction cues. Transitions of different outlines that meet at one junction
+        are judged together: the outline that passes through most smoothly owns the
+        stroke on both sides and is above the others. A transition seen on one outline
+        only is judged alone: smooth means above both neighbours; a convex corner where
+        the background meets a part means that part is above."""
+        m = len(transitions)
+        group = list(range(m))
+
+        def find(x: int) -> int:
+            while group[x] != x:
+                group[x] = group[group[x]]
+                x = group[x]
+            return x
+
+        radius = 2.0 * w + 2.0
+        for x in range(m):
+            px, posx, _, ax, bx = transitions[x]
+            for y in range(x + 1, m):
+                py, posy, _, ay, by = transitions[y]
+                if px == py or float(np.linalg.norm(posx - posy)) > radius:
+                    continue
+                if px in (ay, by) or py in (ax, bx):
+                    group[find(y)] = find(x)
+        clusters: dict[int, list[int]] = {}
+        for x in range(m):
+            clusters.setdefault(find(x), []).append(x)
+        for members in clusters.values():
+            parts_in = {transitions[x][0] for x in members}
+            if len(parts_in) >= 2:
+                best = min(members, key=lambda x: abs(transitions[x][2]))
+                rest = [abs(transitions[x][2]) for x in members if transitions[x][0] != transitions[best][0]]
+                gap = min(rest) - abs(transitions[best][2])
+                if abs(transitions[best][2]) <= self.smooth_angle + 15.0 and gap >= 15.0:
+                    conf = float(np.clip(gap / 45.0, 0.3, 1.5))
+                    top = transitions[best][0]
+                    others = (parts_in | {transitions[best][3], transitions[best][4]}) - {top, -1}
+                    for o in others:
+                        votes[top, o] += conf
+                    continue
+            for x in members:
+                i, _, deg, a, b = transitions[x]
+                if abs(deg) < self.smooth_angle:
+                    conf = 1.0 - abs(deg) / self.smooth_angle
+                    for other in (a, b):
+                        if other >= 0:
+                            votes[i, other] += 0.5 + 0.5 * conf
+                elif deg > self.corner_angle:
+                    conf = min(1.0, (deg - self.corner_angle) / 30.0 + 0.5)
+                    if a < 0 <= b:
+                        votes[b, i] += conf
+                    elif b < 0 <= a:
+                        votes[a, i] += conf
+
+    def _hiding_votes(self, contours: dict[int, _Contour], votes: np.ndarray, w: float) -> None:
+        """Good-continuation cue for each pair of neighbours: hiding part i's outline under
+        part j means bridging each span where i borders j; the pair's order that needs the
+        gentler bridges is the likelier one."""
+        cost: dict[tuple[int, int], float] = {}
+        for i, c in contours.items():
+            labels = {lab for _, _, lab in c.runs if lab >= 0}
+            theta = _tangent_angles(c.pts)
+            for j in labels:
+                cost[(i, j)] = self._hiding_cost(c, j, theta, w)
+        for (i, j), cij in cost.items():
+            if i > j and (j, i) in cost:
                 continue
-            deg = math.degrees(tau)
-            if abs(deg) < self.smooth_angle:
-                conf = 1.0 - abs(deg) / self.smooth_angle
-                for other in (a, b):
-                    if other >= 0:
-                        votes[i, other] += 0.5 + 0.5 * conf
-            elif deg > self.corner_angle:
-                conf = min(1.0, (deg - self.corner_angle) / 30.0 + 0.5)
-                if a < 0 <= b:
-                    votes[b, i] += conf
-                elif b < 0 <= a:
-                    votes[a, i] += conf
+            cji = cost.get((j, i))
+            if cji is None:
+                continue
+            if not (np.isfinite(cij) or np.isfinite(cji)):
+                continue
+            diff = (min(cji, 50.0) - min(cij, 50.0))  # > 0: hiding i under j is easier
+            weight = float(np.clip(abs(diff) / self.hiding_scale, 0.0, 1.5))
+            if diff > 0:
+                votes[j, i] += weight
+            else:
+                votes[i, j] += weight
+
+    def _hiding_cost(self, c: _Contour, j: int, theta: np.ndarray, w: float) -> float:
+        """Summed bridge cost of closing every span of ``c`` that borders part ``j``."""
+        runs = c.runs
+        k = len(runs)
+        hidden = [lab == j for _, _, lab in runs]
+        if all(hidden):
+            return math.inf
+        total = 0.0
+        for r in range(k):
+            if not hidden[r] or hidden[r - 1]:
+                continue
+            # Block of consecutive runs bordering j starting at r.
+            last = r
+            while hidden[(last + 1) % k]:
+                last = (last + 1) % k
+            before = runs[r - 1]
+            after = runs[(last + 1) % k]
+            len_before = (c.s[before[1]] - c.s[before[0]]) if before[1] > before[0] else c.s[-1] - c.s[before[0]] + c.s[before[1]]
+            len_after = (c.s[after[1]] - c.s[after[0]]) if after[1] > after[0] else c.s[-1] - c.s[after[0]] + c.s[after[1]]
+            trim_b = min(self.trim * w, 0.3 * len_before)
+            trim_a = min(self.trim * w, 0.3 * len_after)
+            i_exit = _index_at(c, runs[r][0], -trim_b)
+            i_entry = _index_at(c, after[0], trim_a)
+            t_exit, straight_out, k_out = _direction(c, theta, i_exit, -min(self.tangent_window * w, 0.5 * len_before))
+            t_entry, straight_in, k_in = _direction(c, theta, i_entry, min(self.tangent_window * w, 0.5 * len_after))
+            e = _End(c.part, 0, c.pts[i_exit], t_exit, straight_out, k_out, i_exit, frozenset())
+            f = _End(c.part, 0, c.pts[i_entry], t_entry, straight_in, k_in, i_entry, frozenset())
+            _, bend = self._bridge(e, f, w)
+            total += bend
+        return total
 
     @staticmethod
     def _provisional_rank(parts: Sequence[VisiblePart], votes: np.ndarray) -> np.ndarray:
@@ -303,6 +421,13 @@ class ClassicalCompleter:
         i = c.part
         n = len(c.pts)
         hidden = [lab >= 0 and rank[lab] > rank[i] for _, _, lab in c.runs]
+        # A visible span shorter than a couple of stroke widths between hidden spans gives
+        # no reliable ends to continue from: treat it as hidden.
+        k = len(c.runs)
+        for r, (start, end, _) in enumerate(c.runs):
+            length = (c.s[end] - c.s[start]) if end > start else c.s[-1] - c.s[start] + c.s[end]
+            if not hidden[r] and hidden[r - 1] and hidden[(r + 1) % k] and length < 2.0 * w:
+                hidden[r] = True
         if not any(hidden) or all(hidden):
             return
         # Own blocks: maximal runs of consecutive non-hidden runs (cyclic).
@@ -342,7 +467,7 @@ class ClassicalCompleter:
             blocks[(i, b)] = (len(entries) - 1, len(exits) - 1)
 
     # -- 4 ---------------------------------------------------------------------------
-    def _assemble(self, contours, exits, entries, blocks, room, w):
+    def _assemble(self, contours, exits, entries, blocks, room, w, touching=frozenset()):
         """Match exits to entries and follow the links into closed outlines.
 
         ``room[(k, m)]``: where a bridge from part k to part m may run (upper parts' area
@@ -359,7 +484,11 @@ class ClassicalCompleter:
         for a, e in enumerate(exits):
             natural = _next_entry(e, blocks)
             for b, f in enumerate(entries):
-                if e.part != f.part and not (e.occluders & f.occluders):
+                if e.part != f.part and not (
+                    e.occluders & f.occluders
+                    and (e.part, f.part) not in touching
+                    and _relatable(e, f, self.relatable_angle)
+                ):
                     continue
                 key = (e.part, f.part) if (e.part, f.part) in room else (f.part, e.part)
                 pts, bend = self._bridge(e, f, w)
@@ -462,6 +591,16 @@ class ClassicalCompleter:
         if own_pts is None and any(contours[m].holes for m in members if m in contours):
             method = "enclosed"
         shape_mask = geo.fill_rings(list(rings), shape)
+        if own_pts is not None:
+            # The completed outline must enclose what is seen of the part; a degenerate
+            # cycle (tiny visible spans, a bridge that folds back) keeps the visible outline.
+            seen = [contours[m].pts for m in members if m in contours]
+            seen_mask = geo.fill_rings(seen, shape) if seen else shape_mask
+            if any(geo.signed_area(r) <= 0 for r in rings) or (
+                np.count_nonzero(shape_mask & seen_mask) < 0.9 * np.count_nonzero(seen_mask)
+            ):
+                rings, method = seen, "visible"
+                shape_mask = seen_mask
         amodal = (dilate(shape_mask, w / 2.0 + 0.5) & (room | visible)) | visible
         ids = tuple(sorted(parts[m].id for m in members))
         return AmodalPart(
@@ -674,6 +813,23 @@ def _inside_fraction(pts: np.ndarray, allowed: np.ndarray, w: float) -> float:
         hit[valid] = allowed[rows[valid], cols[valid]]
         ok &= hit
     return float(ok.mean())
+
+
+def _relatable(e: _End, f: _End, max_angle: float) -> bool:
+    """Exit ``e`` heads towards entry ``f`` and ``f`` continues from ``e``."""
+    chord = f.pos - e.pos
+    length = float(np.linalg.norm(chord))
+    if length < 1e-6:
+        return True
+    c = chord / length
+    limit = math.cos(math.radians(max_angle))
+    return float(np.dot(e.tan, c)) >= limit and float(np.dot(f.tan, c)) >= limit
+
+
+def _touch(a: np.ndarray, b: np.ndarray, min_contact: int = 8) -> bool:
+    from semlayer.stages.merge import _touch as touch
+
+    return touch(a, b, min_contact)
 
 
 def _angular_span(ell, pts: np.ndarray) -> float:

@@ -28,7 +28,7 @@ class ClassicalSegmenter:
     thin_radius: float = 0.85
     """Ink where a disk of radius ``thin_radius * w`` fits is a thin part (strokes fit
     ``0.5 * w``; stroke junctions up to about ``0.71 * w``)."""
-    min_thin_area: float = 1.0
+    min_thin_area: float = 2.5
     """Thin parts smaller than ``min_thin_area * w**2`` pixels are dropped into their neighbours."""
     min_open_area: float = 2.0
     """Open strokes need at least ``min_open_area * w**2`` pixels (about two widths long)."""

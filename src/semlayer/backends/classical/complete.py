@@ -78,6 +78,17 @@ class ClassicalCompleter:
     """Ellipse prior: max distance of visible outline points, as a share of ``w`` (plus 0.7 px)."""
     hiding_scale: float = 8.0
     """Bridge-cost difference that counts as one vote in the good-continuation cue."""
+    hull: bool = False
+    """Also grow each bridged part to the convex hull of its visible outline, where upper
+    parts can hide it (the outline is then traced from the shape mask)."""
+    extend_parallel: bool = True
+    """Bars going under an occluder continue as deep as they stay hidden (see _extension)."""
+    extension_depths: tuple[float, ...] = (0.5, 1.0)
+    """Depths tried for such bars, in bar widths (the deepest that stays hidden wins)."""
+    hull_merge: bool = True
+    """Join fragments whose joint convex hull hides under upper parts (_hull_objects)."""
+    hull_single: bool = False
+    """Also complete single occluded parts to their convex hull where that stays hidden."""
     use_ellipse: bool = True
     use_corners: bool = True
 
@@ -139,6 +150,8 @@ class ClassicalCompleter:
             if k != m and _touch(parts[k].mask, parts[m].mask):
                 touching.update({(k, m), (m, k)})
         objects = self._assemble(contours, exits, entries, blocks, room, w, frozenset(touching))
+        if self.hull_merge:
+            objects = self._hull_objects(objects, parts, contours, ranks, rank, own_ink, touching, w, shape)
 
         # 5. Shapes, priors, constraint -> amodal masks.
         done: set[int] = set()
@@ -497,8 +510,13 @@ class ClassicalCompleter:
                     cost[a, b] = value
                     links[(a, b)] = pts[1:-1]
                 elif b == natural:
-                    cost[a, b] = 8.0 + bend * 0.0
+                    cost[a, b] = 8.0
                     links[(a, b)] = _span(contours[e.part], e.index, f.index)[1:-1]
+                if b == natural and self.extend_parallel:
+                    ext = self._extension(e, f, room[key], w)
+                    if ext is not None and ext[1] < cost[a, b]:
+                        cost[a, b] = ext[1]
+                        links[(a, b)] = ext[0][1:-1]
             if not np.isfinite(cost[a]).any():
                 b = natural
                 cost[a, b] = 8.0
@@ -541,6 +559,89 @@ class ClassicalCompleter:
             groups.append(merged)
         return [(sorted(m), rings, np.vstack(own)) for m, rings, own in groups]
 
+    def _hull_objects(self, objects, parts, contours, ranks, rank, own_ink, touching, w, shape):
+        """Convexity prior. An occluded object whose visible outline's convex hull adds only
+        area that upper parts hide takes the hull as its completion; two fragments whose
+        joint hull passes the same test are one object (a convex part cut in two by an
+        occluder)."""
+        items = [list(o) for o in objects]  # [members, rings, own_pts]
+
+        def hull_of(members, own_pts):
+            ring = geo.convex_hull(own_pts)
+            if len(ring) < 3:
+                return None
+            top = max(rank[m] for m in members)
+            region = (ranks > top) | np.logical_or.reduce([own_ink[m] for m in members])
+            seen = geo.fill_rings([contours[m].pts for m in members if m in contours], shape)
+            hull = geo.fill_rings([ring], shape)
+            extra = hull & ~seen
+            if not extra.any():
+                return None
+            centre = erode(region, max(0.0, w / 2.0 - 0.5))
+            bad = np.count_nonzero(extra & ~centre)
+            if bad > 0.01 * np.count_nonzero(hull) + 2 * w:
+                return None
+            if _inside_fraction(geo.resample_closed(ring, 1.0), region, w) < 0.97:
+                return None
+            return ring, int(np.count_nonzero(extra))
+
+        merged = True
+        while merged:
+            merged = False
+            best = None
+            for a in range(len(items)):
+                for b in range(a + 1, len(items)):
+                    ma, mb = items[a][0], items[b][0]
+                    if any((x, y) in touching for x in ma for y in mb):
+                        continue
+                    h = hull_of(ma + mb, np.vstack([items[a][2], items[b][2]]))
+                    if h is None:
+                        continue
+                    gap = float(np.linalg.norm(items[a][2].mean(axis=0) - items[b][2].mean(axis=0)))
+                    if best is None or gap < best[0]:
+                        best = (gap, a, b, h)
+            if best is not None:
+                _, a, b, (ring, _) = best
+                items[a] = [sorted(items[a][0] + items[b][0]), [ring], np.vstack([items[a][2], items[b][2]])]
+                items.pop(b)
+                merged = True
+        if self.hull_single:
+            for item in items:
+                h = hull_of(item[0], item[2])
+                if h is not None and h[1] > w * w:
+                    item[1] = [h[0]]
+        return [tuple(i) for i in items]
+
+    def _extension(self, e: _End, f: _End, room: np.ndarray, w: float) -> tuple[np.ndarray, float] | None:
+        """Two straight, anti-parallel ends (the sides of a bar going under an occluder):
+        continue both sides straight as deep under the occluders as they stay hidden, and
+        close them with a square cap."""
+        if not (e.straight and f.straight) or float(np.dot(e.tan, f.tan)) > -0.94:
+            return None
+        width = abs(float(np.cross(np.append(e.tan, 0), np.append(f.pos - e.pos, 0))[2]))
+        if width < w:
+            return None
+        offset = float(np.dot(e.pos - f.pos, e.tan))
+        best = None
+        for depth in self.extension_depths:
+            d = depth * width
+            d_f = d + offset
+            if d <= 0.5 or d_f <= 0.5:
+                continue
+            p1 = e.pos + d * e.tan
+            p2 = f.pos - d_f * f.tan
+            pts = np.vstack([
+                e.pos + np.linspace(0, 1, max(2, int(d)))[:, None] * (p1 - e.pos),
+                p1 + np.linspace(0, 1, max(2, int(width)))[1:, None] * (p2 - p1),
+                p2 + np.linspace(0, 1, max(2, int(d_f)))[1:, None] * (f.pos - p2),
+            ])
+            if _inside_fraction(pts[1:-1], room, w) < 0.97:
+                break
+            best = pts
+        if best is None:
+            return None
+        return best, 2.5
+
     def _bridge(self, e: _End, f: _End, w: float) -> tuple[np.ndarray, float]:
         """Points of the bridge from exit ``e`` to entry ``f`` and its bending cost."""
         chord = float(np.linalg.norm(f.pos - e.pos))
@@ -579,8 +680,9 @@ class ClassicalCompleter:
                 ell_area = math.pi * ell[2] * ell[3]
                 if (
                     dist.max() < tol
-                    and ell_area < 4.0 * max(vis_area, 1.0)
-                    and _angular_span(ell, own_pts) > 150
+                    and ell_area < 2.5 * max(vis_area, 1.0)
+                    and _angular_span(ell, own_pts) > 180
+                    and _coverage(ell, own_pts, 1.5) > 0.45
                 ):
                     ring = geo.ellipse_points(ell)
                     if geo.signed_area(ring) < 0:
@@ -601,6 +703,13 @@ class ClassicalCompleter:
             ):
                 rings, method = seen, "visible"
                 shape_mask = seen_mask
+        if self.hull and method == "bridge":
+            hull = geo.fill_rings([geo.convex_hull(np.vstack(list(rings)))], shape)
+            grown = shape_mask | (hull & erode(room, w / 2.0))
+            if np.count_nonzero(grown & ~shape_mask) > w * w:
+                shape_mask = grown
+                rings = None
+                method = "hull"
         amodal = (dilate(shape_mask, w / 2.0 + 0.5) & (room | visible)) | visible
         ids = tuple(sorted(parts[m].id for m in members))
         return AmodalPart(
@@ -610,7 +719,7 @@ class ClassicalCompleter:
             kind="closed",
             fragments=ids,
             shape=shape_mask,
-            outline=tuple(rings),
+            outline=tuple(rings) if rings is not None else None,
             method=method,
         )
 
@@ -830,6 +939,18 @@ def _touch(a: np.ndarray, b: np.ndarray, min_contact: int = 8) -> bool:
     from semlayer.stages.merge import _touch as touch
 
     return touch(a, b, min_contact)
+
+
+def _coverage(ell, pts: np.ndarray, tol: float) -> float:
+    """Share of the ellipse outline that lies within ``tol`` pixels of ``pts``."""
+    ring = geo.ellipse_points(ell)
+    step = max(1, len(pts) // 2000)
+    sample = pts[::step]
+    d = np.full(len(ring), np.inf)
+    for chunk in range(0, len(sample), 256):
+        part = sample[chunk : chunk + 256]
+        d = np.minimum(d, np.linalg.norm(ring[:, None, :] - part[None, :, :], axis=2).min(axis=1))
+    return float((d <= tol).mean())
 
 
 def _angular_span(ell, pts: np.ndarray) -> float:

@@ -219,3 +219,30 @@ def fill_rings(rings: list[np.ndarray], shape: tuple[int, int], *, evenodd: bool
     canvas.drawPath(path, paint)
     img = surface.makeImageSnapshot().toarray()
     return img[..., 0] > 127
+
+
+def convex_hull(points: np.ndarray) -> np.ndarray:
+    """Convex hull of ``(N, 2)`` points as a ring of positive signed area (monotone chain)."""
+    pts = np.unique(np.asarray(points, dtype=np.float64), axis=0)
+    if len(pts) < 3:
+        return pts
+    pts = pts[np.lexsort((pts[:, 1], pts[:, 0]))]
+
+    def half(seq):
+        out: list[np.ndarray] = []
+        for p in seq:
+            while len(out) >= 2:
+                a, b = out[-2], out[-1]
+                if (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0]) <= 0:
+                    out.pop()
+                else:
+                    break
+            out.append(p)
+        return out
+
+    lower = half(pts)
+    upper = half(pts[::-1])
+    ring = np.array(lower[:-1] + upper[:-1])
+    if signed_area(ring) < 0:
+        ring = ring[::-1]
+    return ring

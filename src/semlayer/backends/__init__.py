@@ -33,3 +33,4 @@ def register_builtin() -> None:
     registry.register("complete", "diffusion", _lazy("semlayer.backends.diffusion", "make_completer"))
     registry.register("vectorize", "fit", _lazy("semlayer.backends.vectorize", "FitVectorizer"))
     registry.register("vectorize", "potrace", _lazy("semlayer.backends.vectorize", "PotraceVectorizer"))
+    registry.register("vectorize", "reuse", _lazy("semlayer.backends.reuse", "ReuseVectorizer"))

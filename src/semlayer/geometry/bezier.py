@@ -1177,7 +1177,17 @@ def fit_polyline(
             raise ValueError(f"tangents must be finite with shape {raw.shape}")
         norm = np.hypot(*tg.T)
         if np.any(norm <= ZERO_LENGTH):
-            raise ValueError("tangents must be non-zero")
+            # A zero tangent (repeated samples upstream): use the local chord instead.
+            prev = np.roll(raw, 1, axis=0) if closed else np.vstack([raw[:1], raw[:-1]])
+            nxt = np.roll(raw, -1, axis=0) if closed else np.vstack([raw[1:], raw[-1:]])
+            chord = nxt - prev
+            bad = norm <= ZERO_LENGTH
+            tg = tg.copy()
+            tg[bad] = chord[bad]
+            norm = np.hypot(*tg.T)
+            if np.any(norm <= ZERO_LENGTH):
+                tg[norm <= ZERO_LENGTH] = (1.0, 0.0)
+                norm = np.hypot(*tg.T)
         tan_all = np.zeros((n, 2))
         tan_all[keep_map] = tg / norm[:, None]
     anc_all: np.ndarray | None = None

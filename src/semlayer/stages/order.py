@@ -71,9 +71,9 @@ class OrderResult:
 
 def fill_region(mask: np.ndarray) -> np.ndarray:
     """The region enclosed by the outermost contour of ``mask`` (its holes filled)."""
-    from scipy import ndimage
+    from semlayer.backends.classical.masks import fill_holes
 
-    return ndimage.binary_fill_holes(mask)
+    return fill_holes(mask)
 
 
 def build_problem(

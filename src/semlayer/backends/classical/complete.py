@@ -83,7 +83,7 @@ class ClassicalCompleter:
     parts can hide it (the outline is then traced from the shape mask)."""
     extend_parallel: bool = True
     """Bars going under an occluder continue as deep as they stay hidden (see _extension)."""
-    extension_depths: tuple[float, ...] = (0.5, 1.0)
+    extension_depths: tuple[float, ...] = (0.25, 0.4)
     """Depths tried for such bars, in bar widths (the deepest that stays hidden wins)."""
     hull_merge: bool = True
     """Join fragments whose joint convex hull hides under upper parts (_hull_objects)."""
@@ -567,21 +567,24 @@ class ClassicalCompleter:
         items = [list(o) for o in objects]  # [members, rings, own_pts]
 
         def hull_of(members, own_pts):
-            ring = geo.convex_hull(own_pts)
+            step = max(1, len(own_pts) // 400)
+            ring = geo.convex_hull(own_pts[::step])
             if len(ring) < 3:
                 return None
             top = max(rank[m] for m in members)
             region = (ranks > top) | np.logical_or.reduce([own_ink[m] for m in members])
+            # Cheap test first: the hull's outline must run where it stays hidden.
+            if _inside_fraction(geo.resample_closed(ring, 1.5), region, w) < 0.97:
+                return None
             seen = geo.fill_rings([contours[m].pts for m in members if m in contours], shape)
             hull = geo.fill_rings([ring], shape)
             extra = hull & ~seen
             if not extra.any():
                 return None
-            centre = erode(region, max(0.0, w / 2.0 - 0.5))
-            bad = np.count_nonzero(extra & ~centre)
+            box = bbox(hull, int(math.ceil(w)) + 2)
+            centre = erode(region[box], max(0.0, w / 2.0 - 0.5))
+            bad = np.count_nonzero(extra[box] & ~centre)
             if bad > 0.01 * np.count_nonzero(hull) + 2 * w:
-                return None
-            if _inside_fraction(geo.resample_closed(ring, 1.0), region, w) < 0.97:
                 return None
             return ring, int(np.count_nonzero(extra))
 
@@ -863,7 +866,9 @@ def _direction(c: _Contour, theta: np.ndarray, i: int, window: float) -> tuple[n
     t = np.array([px[-2], py[-2]])
     t = t / max(np.linalg.norm(t), 1e-9)
     ang = np.unwrap(theta[idx])
-    straight = bool(np.ptp(ang) < math.radians(6.0)) and s[-1] > 4.0
+    # Straight: the stretch nearest the end (up to 12 px) turns by less than 6 degrees.
+    near = (s >= s[-1] - 12.0) if window < 0 else (s <= 12.0)
+    straight = bool(np.ptp(ang[near]) < math.radians(6.0)) and s[-1] > 4.0
     curvature = float(np.polyfit(s, ang, 1)[0]) if idx.size >= 4 else 0.0
     return t, straight, curvature
 

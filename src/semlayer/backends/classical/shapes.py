@@ -199,31 +199,48 @@ def ellipse_distance(ellipse, points: np.ndarray) -> np.ndarray:
 
 def fill_rings(rings: list[np.ndarray], shape: tuple[int, int], *, evenodd: bool = False) -> np.ndarray:
     """Rasterize closed polylines (pixel coordinates) to a bool mask: a pixel is inside when
-    its centre is (non-zero winding unless ``evenodd``)."""
+    its centre is (non-zero winding unless ``evenodd``). Only the rings' bounding box is
+    rendered."""
     import skia
 
     h, w = shape
-    surface = skia.Surface(w, h)
+    rings = [r for r in rings if len(r) >= 3]
+    out = np.zeros(shape, dtype=bool)
+    if not rings:
+        return out
+    allpts = np.vstack(rings)
+    x0 = max(0, int(np.floor(allpts[:, 0].min())) - 1)
+    y0 = max(0, int(np.floor(allpts[:, 1].min())) - 1)
+    x1 = min(w, int(np.ceil(allpts[:, 0].max())) + 2)
+    y1 = min(h, int(np.ceil(allpts[:, 1].max())) + 2)
+    if x1 <= x0 or y1 <= y0:
+        return out
+    surface = skia.Surface(x1 - x0, y1 - y0)
     canvas = surface.getCanvas()
     canvas.clear(skia.ColorBLACK)
     path = skia.Path()
     for ring in rings:
-        if len(ring) < 3:
-            continue
-        path.moveTo(float(ring[0, 0]), float(ring[0, 1]))
-        for x, y in ring[1:]:
-            path.lineTo(float(x), float(y))
-        path.close()
+        path.addPoly([skia.Point(float(x) - x0, float(y) - y0) for x, y in ring], True)
     path.setFillType(skia.PathFillType.kEvenOdd if evenodd else skia.PathFillType.kWinding)
-    paint = skia.Paint(AntiAlias=False, Color=skia.ColorWHITE)
-    canvas.drawPath(path, paint)
+    canvas.drawPath(path, skia.Paint(AntiAlias=False, Color=skia.ColorWHITE))
     img = surface.makeImageSnapshot().toarray()
-    return img[..., 0] > 127
+    out[y0:y1, x0:x1] = img[..., 0] > 127
+    return out
 
 
-def convex_hull(points: np.ndarray) -> np.ndarray:
-    """Convex hull of ``(N, 2)`` points as a ring of positive signed area (monotone chain)."""
-    pts = np.unique(np.asarray(points, dtype=np.float64), axis=0)
+def convex_hull(points: np.ndarray, directions: int = 128) -> np.ndarray:
+    """Convex hull of ``(N, 2)`` points as a ring of positive signed area.
+
+    The support points in ``directions`` evenly spread directions are found at once, then
+    their hull is taken by the monotone chain: for a shape of radius R the result is within
+    ``R (1 - cos(pi / directions))`` of the exact hull (0.06 px for R = 200).
+    """
+    pts = np.asarray(points, dtype=np.float64)
+    if len(pts) > directions:
+        ang = np.linspace(0.0, 2.0 * np.pi, directions, endpoint=False)
+        dirs = np.stack([np.cos(ang), np.sin(ang)], axis=1)
+        pts = pts[np.unique((pts @ dirs.T).argmax(axis=0))]
+    pts = np.unique(pts, axis=0)
     if len(pts) < 3:
         return pts
     pts = pts[np.lexsort((pts[:, 1], pts[:, 0]))]

@@ -1,0 +1,1297 @@
+"""Curve reuse: a part's outline rebuilt from the input's own Bezier segments.
+
+The paper's local curve surgery (supplement, "Curve Reuse"): where a completed outline runs
+along the input's curves, those curves are kept, cut exactly at the parameters where the
+contact starts and ends; only the stretches where it does not (hidden spans, bridged by the
+completer) get new cubic bridges, G1 continuous at both ends.
+
+Two steps, both in pixel coordinates (x right, y down, as :class:`semlayer.types.Canvas`):
+
+1. :func:`reuse_candidates`: the curves an outline may reuse. A part's outline is a stroke's
+   centre line. For stroked input (``paint="stroke"`` chains) that is the input path itself,
+   reused as it is. For flattened line art (``paint="fill"`` chains: the two sides of every
+   stroke as one compound fill) each side is offset by half the stroke width towards the
+   ink (:func:`offset_toward`: per segment, the cubic with the exact offset's end points and
+   end derivatives, halved exactly until it is within :data:`OFFSET_TOLERANCE` of the true
+   offset; exact for lines and circular arcs). Round joins and caps (arcs of radius ``w / 2``
+   around a centre-line vertex) collapse to a point and are dropped. Consecutive offset
+   segments that meet smoothly are then joined pairwise into single cubics where one cubic
+   stays within :data:`MERGE_TOLERANCE` of both (:func:`merge_segments`; flattening tools
+   write circles as 8 to 16 quadratics), so that the offset candidates are compact; stroked
+   input is never merged.
+2. :func:`reuse_ring`: one closed outline ring (the completer's centre-line polyline) is
+   matched against the candidates: vertices within :data:`MATCH_TOLERANCE` of a candidate,
+   running the same way (up to :data:`MATCH_ANGLE_DEG`), form contact stretches; a greedy
+   cover takes, at each step, the candidate that stays in contact longest. Each stretch
+   becomes an exact sub-chain of its candidate (:func:`semlayer.geometry.bezier.subcurve`,
+   reversed where the ring runs against it). Between stretches, in this order: ends that
+   meet are joined; a candidate that runs on to the next stretch lends its own curves (a
+   corner of the input, which the ring rounds); two ends whose tangent lines meet at a
+   corner on the ink are extended to it (straight ends along themselves); anything else gets
+   a G1 bridge that follows the ring's own points (one cubic, or a G1 chain fitted with
+   both end tangents fixed).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from semlayer.geometry import bezier as bz
+from semlayer.geometry.svg_curves import CurveChain
+
+# ---------------------------------------------------------------------------------------
+# Tolerances (pixels unless stated)
+# ---------------------------------------------------------------------------------------
+OFFSET_TOLERANCE = 0.02
+"""Largest deviation of an offset candidate cubic from the exact offset (checked at
+:data:`OFFSET_SAMPLES` parameters)."""
+OFFSET_MAX_DEPTH = 5
+"""A segment is halved at most this many times to meet :data:`OFFSET_TOLERANCE`."""
+OFFSET_SAMPLES = 9
+COLLAPSE_FACTOR = 0.2
+"""Offset segments whose speed factor ``1 - d * curvature`` falls below this anywhere are
+dropped (a round join or cap around a centre-line vertex, or an offset past a cusp)."""
+KNOT_SNAP = 0.1
+"""Consecutive offset segments whose ends are at most this far apart are joined at the
+midpoint; farther apart (a corner of the stroke's side), the candidate is cut there."""
+MERGE_TOLERANCE = 0.2
+"""Flattened input only: consecutive segments of a stroke's side are merged into one cubic
+where it stays within this of them (errors of repeated merges added up). Flattening tools
+write circles as 8 to 16 quadratics that stray by about 0.1 px from the circle; one cubic
+per quarter circle follows them within about 0.15 px. 0 keeps the input's segments."""
+MERGE_ANGLE_DEG = 3.0
+"""Only segments meeting at a knot whose tangents agree to this angle are merged."""
+MERGE_SAMPLES = 8
+"""Samples per segment in a merge's least-squares fit and check."""
+MERGE_MAX_TURN_DEG = 100.0
+"""Merged cubics turn at most this much."""
+SIDE_PROBE = 1.5
+"""Distance along the normal (at most ``w / 2``) at which the ink side of an edge is probed."""
+SIDE_CONTRAST = 0.5
+"""An edge is a stroke side when the coverage on its two sides differs by this much."""
+SAMPLE_SPACING = 1.0
+"""Candidates are sampled about this densely for the nearest-neighbour search (distances
+are then measured to the samples' tangent lines)."""
+MATCH_TOLERANCE = 0.6
+"""A ring vertex touches a candidate within this distance ..."""
+MATCH_TOLERANCE_PER_WIDTH = 0.03
+"""... plus this share of the stroke width ..."""
+MATCH_ANGLE_DEG = 20.0
+"""... where their directions agree to this angle."""
+MATCH_NEIGHBOURS = 6
+"""Candidate samples looked at per ring vertex."""
+MATCH_HOLE = 2
+"""Misses of up to this many vertices inside a contact stretch are ignored."""
+MIN_PIECE = 3.0
+"""Contact stretches shorter than this (ring arc length) are not reused ..."""
+MIN_PIECE_PER_WIDTH = 0.25
+"""... nor shorter than this share of the stroke width."""
+JOIN_DISTANCE = 0.15
+"""Stretch ends closer than this are joined at their midpoint (no bridge)."""
+MIN_SEGMENT = 0.05
+"""Cuts within this arc length of a knot move to the knot (no sliver segments)."""
+CONTINUE_FACTOR = 1.5
+"""A candidate runs on to the next stretch when the way along it is at most this times the
+ring's way between the stretches, plus a stroke width ..."""
+CONTINUE_DEVIATION = 0.5
+"""... and the ring's points there stay within this share of the stroke width (plus the
+match tolerance) of it."""
+CORNER_MIN_TURN_DEG = 20.0
+"""Tangent lines meeting at less of a turn are not a corner."""
+CORNER_REACH = 2.5
+"""Corner extensions are at most this many stroke widths (plus the gap) long."""
+CORNER_TOLERANCE = 0.75
+"""The ring's points within this of the two extensions: the completer drew that corner."""
+CORNER_INK = 0.5
+"""An extension corner on ink at least this dark is a corner of the drawing (the ring,
+built from the face's outline, rounds it by up to ``w/2 (1/sin(angle/2) - 1)``)."""
+BRIDGE_TOLERANCE = 0.5
+"""A single G1 cubic bridges a gap when the ring's points lie within this of it ..."""
+BRIDGE_TOLERANCE_PER_WIDTH = 0.05
+"""... plus this share of the stroke width; else it is split (see :func:`_bridge`)."""
+BRIDGE_MAX_DEPTH = 4
+"""A bridge is split at most this many times (16 cubics at most)."""
+TANGENT_STEP = 2
+"""Ring tangents are centred differences over this many vertices on each side."""
+PROJECT_NEWTON_STEPS = 4
+DISTANCE_SAMPLES = 16
+"""Samples per cubic when distances to curves are measured (tolerance checks)."""
+
+_GL_X, _GL_W = np.polynomial.legendre.leggauss(8)
+
+
+# ---------------------------------------------------------------------------------------
+# Candidates
+# ---------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Candidates:
+    """Curves that outlines may reuse: chains of cubics in pixels, with samples for the
+    nearest-neighbour search.
+
+    ``chains[c]`` is ``(n_c, 4, 2)``; consecutive segments share end points exactly and a
+    closed chain ends where it starts. ``offsets[c]``: the signed distance (along the input
+    curve's normal ``(-t_y, t_x)``) chain ``c`` was offset by (0: the input's own curve).
+    Sample ``s`` lies on chain ``sample_chain[s]`` at position ``sample_u[s]`` (segment index
+    plus parameter), with unit tangent ``sample_tangent[s]``.
+    """
+
+    chains: tuple[np.ndarray, ...]
+    closed: tuple[bool, ...]
+    offsets: tuple[float, ...]
+    sources: tuple[int, ...]
+    """Index of the input chain each candidate derives from."""
+    sample_xy: np.ndarray
+    sample_tangent: np.ndarray
+    sample_chain: np.ndarray
+    sample_u: np.ndarray
+    sample_speed: np.ndarray
+    """``|dB/du|`` at each sample (pixels per unit of position)."""
+    max_error: float = 0.0
+    """Largest deviation found of an offset candidate from the exact offset (merges
+    included)."""
+    input_segments: int = 0
+    """Input segments the candidates derive from (after dropping collapsed ones)."""
+    _tree: list = field(default_factory=list, repr=False, compare=False)
+
+    def __len__(self) -> int:
+        return len(self.chains)
+
+    @property
+    def tree(self):
+        """A ``scipy.spatial.cKDTree`` of the samples (built on first use)."""
+        if not self._tree:
+            from scipy.spatial import cKDTree
+
+            self._tree.append(cKDTree(self.sample_xy))
+        return self._tree[0]
+
+
+def reuse_candidates(
+    chains: tuple[CurveChain, ...] | list[CurveChain],
+    *,
+    stroke_width: float,
+    coverage: np.ndarray | None = None,
+    merge_tolerance: float = MERGE_TOLERANCE,
+) -> Candidates:
+    """The candidate reuse curves of a drawing's input chains (already in pixels).
+
+    ``chains``: :class:`~semlayer.geometry.svg_curves.CurveChain` in pixel coordinates.
+    Stroked chains are their own candidates. Fill chains (flattened strokes) are offset by
+    ``stroke_width / 2`` towards the ink, read from ``coverage`` (float ``(H, W)`` in [0, 1],
+    the rendered drawing) at :data:`SIDE_PROBE` px on either side of each segment; without
+    ``coverage`` fill chains give no candidates. Segments whose two sides do not differ
+    (inside the ink or outside it) are not stroke sides and are left out.
+    ``merge_tolerance``: see :func:`merge_segments` (0 keeps one candidate piece per
+    offset segment).
+
+    >>> from semlayer.geometry.svg_curves import CurveChain
+    >>> line = bz.line_cubic(np.array([0., 5.]), np.array([9., 5.]))[None]
+    >>> cand = reuse_candidates([CurveChain(line, False, "stroke", 2.0, np.array([True]), 0)], stroke_width=2.0)
+    >>> len(cand), bool(np.array_equal(cand.chains[0], line))
+    (1, True)
+    """
+    if not (isinstance(stroke_width, (int, float)) and math.isfinite(stroke_width) and stroke_width > 0):
+        raise ValueError(f"stroke_width must be positive, got {stroke_width!r}")
+    if not (math.isfinite(merge_tolerance) and merge_tolerance >= 0):
+        raise ValueError(f"merge_tolerance must be >= 0, got {merge_tolerance!r}")
+    if coverage is not None:
+        coverage = np.asarray(coverage, dtype=np.float64)
+        if coverage.ndim != 2:
+            raise ValueError(f"coverage must be (H, W), got shape {coverage.shape}")
+    half = 0.5 * float(stroke_width)
+    out: list[tuple[np.ndarray, bool, float, int, float]] = []
+    n_input = 0
+    # Fill chains: every segment's ink side, then all offsets in one batch.
+    fills = [(k, ch) for k, ch in enumerate(chains) if ch.paint == "fill"]
+    # Stroked chains: the input's centre lines themselves.
+    for k, chain in enumerate(chains):
+        if chain.paint == "stroke":
+            out.append((np.asarray(chain.curves, dtype=np.float64).copy(), bool(chain.closed), 0.0, k, 0.0))
+            n_input += len(chain.curves)
+    if fills and coverage is not None:
+        # Same-side runs of every fill chain, laid end to end: (segments, lines, run id).
+        run_segs, run_lines, run_id, runs = [], [], [], []
+        for k, ch in fills:
+            curves = np.asarray(ch.curves, dtype=np.float64)
+            side = ink_side(curves, coverage, probe=min(SIDE_PROBE, half))
+            for lo, hi, sign in _side_runs(side, closed=ch.closed):
+                idx = np.arange(lo, hi) % len(curves)
+                run_segs.append(curves[idx])
+                run_lines.append(np.asarray(ch.lines, dtype=bool)[idx])
+                run_id.append(np.full(len(idx), len(runs)))
+                runs.append((k, sign, bool(ch.closed) and hi - lo == len(curves)))
+        if runs:
+            segs = np.concatenate(run_segs)
+            lines = np.concatenate(run_lines)
+            group = np.concatenate(run_id)
+            err = np.zeros(len(segs))
+            if merge_tolerance > 0:
+                segs, lines, group, err = merge_segments(segs, lines, group, tolerance=merge_tolerance)
+            signs = np.array([r[1] for r in runs], dtype=np.float64)
+            offset = offset_toward(segs, lines, signs[group] * half)
+            n_input += int(np.count_nonzero(offset.kept))
+            bounds = np.searchsorted(group, np.arange(len(runs) + 1))
+            for r, (k, sign, whole) in enumerate(runs):
+                lo, hi = int(bounds[r]), int(bounds[r + 1])
+                e_in = float(err[lo:hi].max()) if hi > lo else 0.0
+                for piece, closed, e in _link(offset, lo, hi, whole):
+                    out.append((piece, closed, float(sign * half), k, e + e_in))
+    xy, tan, cid, uu, speed = _sample([o[0] for o in out])
+    return Candidates(
+        chains=tuple(o[0] for o in out),
+        closed=tuple(o[1] for o in out),
+        offsets=tuple(o[2] for o in out),
+        sources=tuple(o[3] for o in out),
+        sample_xy=xy,
+        sample_tangent=tan,
+        sample_chain=cid,
+        sample_u=uu,
+        sample_speed=speed,
+        max_error=max((o[4] for o in out), default=0.0),
+        input_segments=n_input,
+    )
+
+
+def ink_side(curves: np.ndarray, coverage: np.ndarray, *, probe: float) -> np.ndarray:
+    """Which side of each segment is ink: ``+1`` (along the normal ``(-t_y, t_x)``, right of
+    travel with y down), ``-1``, or ``0`` (no clear stroke side). ``curves``: ``(N, 4, 2)``
+    pixels; ``coverage``: ``(H, W)`` in [0, 1], probed ``probe`` px on either side at
+    parameters 1/4, 1/2 and 3/4 (averaged). Returns int8 ``(N,)``.
+
+    >>> cov = np.zeros((10, 10)); cov[5:, :] = 1.0          # ink below y = 5
+    >>> seg = bz.line_cubic(np.array([0., 5.]), np.array([9., 5.]))[None]
+    >>> ink_side(seg, cov, probe=1.5).tolist()               # normal (0, 1) points down
+    [1]
+    """
+    c, _ = bz._batch(curves)
+    t = np.array([0.25, 0.5, 0.75])
+    p = _eval(c, t)  # (N, 3, 2)
+    n = _normals(c, t)
+    diff = (_bilinear(coverage, p + probe * n) - _bilinear(coverage, p - probe * n)).mean(axis=1)
+    out = np.zeros(len(c), dtype=np.int8)
+    out[diff >= SIDE_CONTRAST] = 1
+    out[diff <= -SIDE_CONTRAST] = -1
+    return out
+
+
+@dataclass(frozen=True)
+class OffsetPieces:
+    """Offset cubics of a batch of segments: ``curves[j]`` is a piece of segment
+    ``segment[j]`` starting at parameter ``start[j]`` of it (pieces sorted by segment, then
+    start); ``kept[i]``: segment ``i`` has pieces (it did not collapse)."""
+
+    curves: np.ndarray
+    segment: np.ndarray
+    start: np.ndarray
+    error: np.ndarray
+    kept: np.ndarray
+
+    def of(self, i: int) -> np.ndarray:
+        """Pieces of segment ``i``, ``(K, 4, 2)``."""
+        lo, hi = np.searchsorted(self.segment, [i, i + 1])
+        return self.curves[lo:hi]
+
+
+def offset_toward(curves: np.ndarray, lines: np.ndarray, distance: float | np.ndarray) -> OffsetPieces:
+    """Offset cubics ``(N, 4, 2)`` by ``distance`` (scalar or ``(N,)``) along their normals
+    ``(-t_y, t_x)``.
+
+    Each segment becomes one or more cubics with the exact offset's end points and end
+    tangents (those of ``B'(t) (1 - d curvature(t))``), handle lengths fitted by least
+    squares to the exact offset (lines are translated exactly; a circular arc's offset is
+    its scaled copy, up to the arc's own error), halved exactly (de Casteljau) until
+    the deviation from the exact offset at :data:`OFFSET_SAMPLES` parameters is within
+    :data:`OFFSET_TOLERANCE` (at most :data:`OFFSET_MAX_DEPTH` times). ``lines``: ``(N,)``
+    bool, straight segments (translated). Segments whose offset collapses anywhere
+    (:data:`COLLAPSE_FACTOR`: a round join or cap, a cusp) or whose derivative vanishes
+    give no pieces.
+
+    >>> k = 4 / 3 * (math.sqrt(2) - 1)
+    >>> quarter = np.array([[[10., 0.], [10., 10 * k], [10 * k, 10.], [0., 10.]]])
+    >>> off = offset_toward(quarter, np.array([False]), -2.0)  # the normal points inwards
+    >>> bool(np.abs(off.curves[0] - quarter[0] * 1.2).max() < 1e-3), len(off.curves)
+    (True, 1)
+    """
+    c, _ = bz._batch(curves)
+    ln = np.asarray(lines, dtype=bool).ravel()
+    if ln.shape != (len(c),):
+        raise ValueError(f"lines must be ({len(c)},), got {ln.shape}")
+    dist = np.broadcast_to(np.asarray(distance, dtype=np.float64), (len(c),))
+    if not np.all(np.isfinite(dist)):
+        raise ValueError("distance must be finite")
+    dead = np.zeros(len(c), dtype=bool)
+    idx = np.arange(len(c))
+    segs = c
+    depth = np.zeros(len(c), dtype=np.int64)
+    where = np.zeros(len(c))
+    done: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
+    while len(idx):
+        off, err, factor = _hermite_offset(segs, dist[idx], ln[idx] & (depth == 0))
+        collapsed = (factor < COLLAPSE_FACTOR) | ~np.isfinite(err)
+        dead[idx[collapsed]] = True  # any collapsed part drops the whole segment
+        need = ~collapsed & (err > OFFSET_TOLERANCE) & (depth < OFFSET_MAX_DEPTH)
+        fin = ~collapsed & ~need
+        done.append((off[fin], idx[fin], where[fin], err[fin]))
+        if not need.any():
+            break
+        left, right = bz.split_at(segs[need], 0.5)
+        half = 0.5 ** (depth[need] + 1)
+        idx = np.repeat(idx[need], 2)
+        segs = np.stack([left, right], axis=1).reshape(-1, 4, 2)
+        depth = np.repeat(depth[need] + 1, 2)
+        where = np.stack([where[need], where[need] + half], axis=1).reshape(-1)
+        alive = ~dead[idx]
+        idx, segs, depth, where = idx[alive], segs[alive], depth[alive], where[alive]
+    curves_out = np.concatenate([d[0] for d in done]) if done else np.zeros((0, 4, 2))
+    seg_out = np.concatenate([d[1] for d in done]) if done else np.zeros(0, np.int64)
+    start_out = np.concatenate([d[2] for d in done]) if done else np.zeros(0)
+    err_out = np.concatenate([d[3] for d in done]) if done else np.zeros(0)
+    keep = ~dead[seg_out]
+    curves_out, seg_out, start_out, err_out = curves_out[keep], seg_out[keep], start_out[keep], err_out[keep]
+    order = np.lexsort((start_out, seg_out))
+    curves_out, seg_out, start_out, err_out = curves_out[order], seg_out[order], start_out[order], err_out[order]
+    # Pieces of one segment share their knots exactly (the midpoint of the two ends).
+    same = seg_out[1:] == seg_out[:-1]
+    if same.any():
+        j = np.flatnonzero(same)
+        mid = 0.5 * (curves_out[j, 3] + curves_out[j + 1, 0])
+        curves_out[j, 2] += mid - curves_out[j, 3]
+        curves_out[j + 1, 1] += mid - curves_out[j + 1, 0]
+        curves_out[j, 3] = mid
+        curves_out[j + 1, 0] = mid
+    kept = np.zeros(len(c), dtype=bool)
+    kept[seg_out] = True
+    return OffsetPieces(curves=curves_out, segment=seg_out, start=start_out, error=err_out, kept=kept)
+
+
+def _hermite_offset(segs: np.ndarray, d: np.ndarray, straight: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Hermite offset cubics ``(N, 4, 2)`` by ``d`` ``(N,)``, their deviation from the exact
+    offset ``(N,)`` (inf where the derivative vanishes) and least speed factor ``(N,)``."""
+    ts = np.linspace(0.0, 1.0, OFFSET_SAMPLES)
+    p = _eval(segs, ts)  # (N, S, 2)
+    d1 = _deriv(segs, ts)
+    d2 = _deriv(segs, ts, order=2)
+    speed = np.hypot(d1[..., 0], d1[..., 1])
+    size = np.abs(segs - segs[:, :1]).max(axis=(1, 2))
+    good = speed > 1e-9 * np.maximum(size, 1.0)[:, None]
+    safe = np.where(good, speed, 1.0)
+    tan = d1 / safe[..., None]
+    kappa = (d1[..., 0] * d2[..., 1] - d1[..., 1] * d2[..., 0]) / safe**3
+    nrm = np.stack([-tan[..., 1], tan[..., 0]], axis=-1)
+    dd = d[:, None]
+    factor = np.where(good, 1.0 - dd * kappa, -np.inf)
+    factor = np.where(straight[:, None], 1.0, factor)
+    exact = p + dd[..., None] * nrm
+    o = np.empty_like(segs)
+    o[:, 0] = exact[:, 0]
+    o[:, 3] = exact[:, -1]
+    o[:, 1] = o[:, 0] + factor[:, 0, None] * (segs[:, 1] - segs[:, 0])
+    o[:, 2] = o[:, 3] + factor[:, -1, None] * (segs[:, 2] - segs[:, 3])
+    # Handle lengths by least squares against the exact offset (same parameters): exact
+    # for a scaled copy (a circular arc's offset), never worse than the Hermite guess.
+    h0 = o[:, 1] - o[:, 0]
+    h3 = o[:, 3] - o[:, 2]
+    n0 = np.hypot(h0[:, 0], h0[:, 1])
+    n3 = np.hypot(h3[:, 0], h3[:, 1])
+    fine = (n0 > 1e-12) & (n3 > 1e-12) & ~straight
+    if fine.any():
+        t0 = h0[fine] / n0[fine, None]
+        t3 = h3[fine] / n3[fine, None]
+        alpha, beta = _handles(o[fine, 0], t0, o[fine, 3], t3, exact[fine], np.broadcast_to(ts, (int(fine.sum()), len(ts))))
+        good_ls = np.isfinite(alpha) & np.isfinite(beta) & (alpha > 0) & (beta > 0)
+        rows = np.flatnonzero(fine)[good_ls]
+        o[rows, 1] = o[rows, 0] + alpha[good_ls, None] * t0[good_ls]
+        o[rows, 2] = o[rows, 3] - beta[good_ls, None] * t3[good_ls]
+    if np.any(straight):  # lines: an exact translation (control points keep their thirds)
+        o[straight] = segs[straight] + (d[straight, None] * nrm[straight, 0])[:, None, :]
+    approx = _eval(np.where(np.isfinite(o), o, 0.0), ts)
+    err = np.hypot(*(approx - exact).transpose(2, 0, 1)).max(axis=1)
+    err = np.where(good.all(axis=1), err, np.inf)
+    err = np.where(straight, 0.0, err)
+    return o, err, factor.min(axis=1)
+
+
+def _side_runs(side: np.ndarray, *, closed: bool) -> list[tuple[int, int, int]]:
+    """Maximal runs ``(lo, hi, sign)`` of equal non-zero ``side`` (``hi`` exclusive; it may
+    exceed ``len(side)`` for a run that wraps a closed chain)."""
+    n = len(side)
+    if n == 0:
+        return []
+    if np.all(side == side[0]):
+        return [(0, n, int(side[0]))] if side[0] != 0 else []
+    if closed:
+        starts = np.flatnonzero(side != np.roll(side, 1))
+    else:
+        starts = np.concatenate([[0], np.flatnonzero(np.diff(side) != 0) + 1])
+    runs = []
+    for j, lo in enumerate(starts):
+        hi = starts[j + 1] if j + 1 < len(starts) else (starts[0] + n if closed else n)
+        s = int(side[lo % n])
+        if s != 0:
+            runs.append((int(lo), int(hi), s))
+    return runs
+
+
+def _link(offset: OffsetPieces, lo: int, hi: int, whole: bool) -> list[tuple[np.ndarray, bool, float]]:
+    """Candidate chains from the offset pieces of the consecutive segments ``lo .. hi - 1``:
+    pieces are joined where they meet (within :data:`KNOT_SNAP`) and cut apart where they do
+    not or a segment collapsed. ``whole``: the segments are all of a closed chain."""
+    p0, p1 = np.searchsorted(offset.segment, [lo, hi])
+    if p1 <= p0:
+        return []
+    cur = offset.curves[p0:p1]
+    seg = offset.segment[p0:p1]
+    err = offset.error[p0:p1]
+    gap = np.hypot(*(cur[1:, 0] - cur[:-1, 3]).T)
+    brk = (seg[1:] != seg[:-1]) & ((seg[1:] != seg[:-1] + 1) | (gap > KNOT_SNAP))
+    starts = np.concatenate([[0], np.flatnonzero(brk) + 1])
+    ends = np.concatenate([starts[1:], [len(cur)]])
+    runs = [(int(a), int(b)) for a, b in zip(starts, ends)]
+    closes = False
+    if whole and seg[0] == lo and seg[-1] == hi - 1:
+        meet = np.hypot(*(cur[-1, 3] - cur[0, 0])) <= KNOT_SNAP
+        if meet and len(runs) == 1 and offset.kept[lo:hi].all():
+            closes = True
+        elif meet and len(runs) > 1:
+            first = runs.pop(0)
+            runs[-1] = (runs[-1][0], runs[-1][1] + first[1])  # wraps: indices mod len
+    out = []
+    n = len(cur)
+    for a, b in runs:
+        idx = np.arange(a, b) % n
+        out.append((_snap_knots(cur[idx], closed=closes), closes, float(err[idx].max())))
+    return out
+
+
+def _snap_knots(chain: np.ndarray, *, closed: bool) -> np.ndarray:
+    """Consecutive segments made to share end points exactly (the midpoint of the two ends;
+    the neighbouring handles move with them, keeping their directions)."""
+    c = chain.copy()
+    n = len(c)
+    if n == 0:
+        return c
+    j = np.arange(n if closed else n - 1)
+    nxt = (j + 1) % n
+    mid = 0.5 * (c[j, 3] + c[nxt, 0])
+    c[j, 2] += mid - c[j, 3]
+    c[nxt, 1] += mid - c[nxt, 0]
+    c[j, 3] = mid
+    c[nxt, 0] = mid
+    return c
+
+
+def merge_segments(
+    curves: np.ndarray,
+    lines: np.ndarray,
+    group: np.ndarray,
+    *,
+    tolerance: float = MERGE_TOLERANCE,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Fewer cubics for consecutive segments ``(N, 4, 2)`` (chains laid end to end, chain
+    ``group[i]`` for segment ``i``, sorted): neighbours of one group that meet smoothly
+    (:data:`MERGE_ANGLE_DEG`) are replaced, pair by pair and level by level, by the single
+    cubic through their outer end points with their outer end tangents (handle lengths by
+    least squares, Newton reparametrisation) wherever it stays within ``tolerance`` of both;
+    errors add up over levels. ``lines``: ``(N,)`` straight segments (two collinear lines
+    become one line). Returns ``(curves, lines, group, error)`` of the merged segments,
+    ``error[i]`` a bound on segment ``i``'s distance from the segments it replaces.
+
+    >>> k = 4 / 3 * (math.sqrt(2) - 1)
+    >>> q = np.array([[1., 0.], [1., k], [k, 1.], [0., 1.]]) * 50
+    >>> halves = np.stack(bz.split_at(q, 0.5))
+    >>> c, ln, g, err = merge_segments(halves, np.zeros(2, bool), np.zeros(2, int), tolerance=0.01)
+    >>> c.shape, bool(np.abs(c[0] - q).max() < 1e-6)
+    ((1, 4, 2), True)
+    """
+    c = np.array(curves, dtype=np.float64)
+    if c.ndim != 3 or c.shape[1:] != (4, 2):
+        raise ValueError(f"curves must be (N, 4, 2), got {c.shape}")
+    ln = np.asarray(lines, dtype=bool).ravel().copy()
+    g = np.asarray(group).ravel().copy()
+    if ln.shape != (len(c),) or g.shape != (len(c),):
+        raise ValueError(f"lines and group must be ({len(c)},), got {ln.shape} and {g.shape}")
+    if not (math.isfinite(tolerance) and tolerance >= 0):
+        raise ValueError(f"tolerance must be >= 0, got {tolerance!r}")
+    err = np.zeros(len(c))
+    cos_max = math.cos(math.radians(MERGE_ANGLE_DEG))
+    changed = np.ones(len(c), dtype=bool)  # pairs of unchanged segments failed before
+    while len(c) >= 2:
+        a, b = c[:-1], c[1:]
+        smooth = (g[:-1] == g[1:]) & (changed[:-1] | changed[1:])
+        smooth &= (_end_tangents(a, at_end=True) * _end_tangents(b, at_end=False)).sum(axis=1) >= cos_max
+        j = np.flatnonzero(smooth)
+        if not len(j):
+            break
+        fit, fit_err = _merge_pairs(a[j], b[j])
+        total = fit_err + np.maximum(err[j], err[j + 1])
+        ok = total <= tolerance
+        if not ok.any():
+            break
+        j, fit, total = j[ok], fit[ok], total[ok]
+        # Non-overlapping merges: every other pair of each run of adjacent mergeable pairs.
+        new_run = np.concatenate([[True], np.diff(j) != 1])
+        run_start = np.maximum.accumulate(np.where(new_run, np.arange(len(j)), 0))
+        pick = (np.arange(len(j)) - run_start) % 2 == 0
+        j, fit, total = j[pick], fit[pick], total[pick]
+        both_lines = ln[j] & ln[j + 1]
+        c[j] = fit
+        err[j] = total
+        ln[j] = both_lines & np.array([_is_line(f) for f in fit], dtype=bool)
+        changed = np.zeros(len(c), dtype=bool)
+        changed[j] = True
+        keep = np.ones(len(c), dtype=bool)
+        keep[j + 1] = False
+        c, ln, g, err, changed = c[keep], ln[keep], g[keep], err[keep], changed[keep]
+    return c, ln, g, err
+
+
+def _end_tangents(c: np.ndarray, *, at_end: bool) -> np.ndarray:
+    """Unit directions of travel ``(N, 2)`` at the start or end of cubics ``(N, 4, 2)`` (the
+    first non-zero of the handle, the next control point, the chord)."""
+    if at_end:
+        cands = (c[:, 3] - c[:, 2], c[:, 3] - c[:, 1], c[:, 3] - c[:, 0])
+    else:
+        cands = (c[:, 1] - c[:, 0], c[:, 2] - c[:, 0], c[:, 3] - c[:, 0])
+    d = cands[-1]
+    for v in cands[-2::-1]:
+        d = np.where((np.hypot(v[:, 0], v[:, 1]) > 1e-12)[:, None], v, d)
+    n = np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-300)
+    return d / n[:, None]
+
+
+def _merge_pairs(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """One cubic per pair ``a[i]``, ``b[i]`` (consecutive, ``(P, 4, 2)`` each) and its largest
+    distance to samples of the pair ``(P,)`` (inf when no sensible cubic exists)."""
+    p = len(a)
+    u = np.linspace(0.0, 1.0, MERGE_SAMPLES + 2)[1:-1]
+    qa = _eval(a, u)
+    qb = _eval(b, u)
+    q = np.concatenate([qa, a[:, 3:4], qb], axis=1)  # (P, S, 2)
+    la = _lengths(a)
+    lb = _lengths(b)
+    tot = np.maximum(la + lb, 1e-300)
+    v = np.concatenate(
+        [(la[:, None] * u[None]) / tot[:, None], (la / tot)[:, None], (la[:, None] + lb[:, None] * u[None]) / tot[:, None]],
+        axis=1,
+    )
+    p0, p3 = a[:, 0], b[:, 3]
+    t0 = _end_tangents(a, at_end=False)
+    t3 = _end_tangents(b, at_end=True)
+    seg = np.empty((p, 4, 2))
+    for _ in range(2):
+        alpha, beta = _handles(p0, t0, p3, t3, q, v)
+        chord = np.hypot(*(p3 - p0).T)
+        bad = ~(np.isfinite(alpha) & np.isfinite(beta)) | (alpha <= 0) | (beta <= 0) | (alpha > 2 * tot) | (beta > 2 * tot)
+        alpha = np.where(bad, chord / 3.0, alpha)
+        beta = np.where(bad, chord / 3.0, beta)
+        seg = np.stack([p0, p0 + alpha[:, None] * t0, p3 - beta[:, None] * t3, p3], axis=1)
+        v = _newton(seg, q, v)
+    diff = _eval_rows(seg, v) - q
+    err = np.hypot(diff[..., 0], diff[..., 1]).max(axis=1)
+    turn = np.degrees(np.arccos(np.clip((t0 * t3).sum(axis=1), -1.0, 1.0)))
+    err = np.where(turn > MERGE_MAX_TURN_DEG, np.inf, err)
+    return seg, err
+
+
+def _handles(p0, t0, p3, t3, q, v) -> tuple[np.ndarray, np.ndarray]:
+    """Least-squares handle lengths of cubics with fixed ends and end tangents."""
+    mt = 1.0 - v
+    b0, b1, b2, b3 = mt**3, 3 * mt * mt * v, 3 * mt * v * v, v**3
+    base = (b0 + b1)[..., None] * p0[:, None] + (b2 + b3)[..., None] * p3[:, None]
+    r = q - base
+    a1 = b1[..., None] * t0[:, None]
+    a2 = -b2[..., None] * t3[:, None]
+    c11 = (a1 * a1).sum(axis=(1, 2))
+    c12 = (a1 * a2).sum(axis=(1, 2))
+    c22 = (a2 * a2).sum(axis=(1, 2))
+    x1 = (a1 * r).sum(axis=(1, 2))
+    x2 = (a2 * r).sum(axis=(1, 2))
+    det = c11 * c22 - c12 * c12
+    with np.errstate(divide="ignore", invalid="ignore"):
+        alpha = (x1 * c22 - x2 * c12) / det
+        beta = (c11 * x2 - c12 * x1) / det
+    return alpha, beta
+
+
+def _bern(t: np.ndarray) -> np.ndarray:
+    """Cubic Bernstein basis ``(M, 4)``."""
+    mt = 1.0 - t
+    return np.stack([mt * mt * mt, 3.0 * mt * mt * t, 3.0 * mt * t * t, t * t * t], axis=1)
+
+
+def _eval(c: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Cubics ``(N, 4, 2)`` at parameters ``(M,)``: ``(N, M, 2)``."""
+    b = _bern(t)
+    return (b[None, :, :, None] * c[:, None, :, :]).sum(axis=2)
+
+
+def _deriv(c: np.ndarray, t: np.ndarray, order: int = 1) -> np.ndarray:
+    """First or second derivatives of cubics ``(N, 4, 2)`` at ``(M,)``: ``(N, M, 2)``."""
+    mt = 1.0 - t
+    if order == 1:
+        d = 3.0 * np.diff(c, axis=1)
+        b = np.stack([mt * mt, 2.0 * mt * t, t * t], axis=1)
+    else:
+        d = 6.0 * np.diff(c, n=2, axis=1)
+        b = np.stack([mt, t], axis=1)
+    return (b[None, :, :, None] * d[:, None, :, :]).sum(axis=2)
+
+
+def _sub(seg: np.ndarray, lo: float, hi: float) -> np.ndarray:
+    """The exact piece of one cubic ``(4, 2)`` between parameters ``lo`` and ``hi``
+    (blossoms; the end points are exact at 0 and 1)."""
+
+    def blossom(u1: float, u2: float, u3: float) -> np.ndarray:
+        a = (1.0 - u1) * seg[:3] + u1 * seg[1:]
+        b = (1.0 - u2) * a[:2] + u2 * a[1:]
+        return (1.0 - u3) * b[0] + u3 * b[1]
+
+    return np.stack([blossom(lo, lo, lo), blossom(lo, lo, hi), blossom(lo, hi, hi), blossom(hi, hi, hi)])
+
+
+def _eval_rows(seg: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """``seg[i]`` evaluated at its own parameters ``v[i]``: ``(P, S, 2)``."""
+    mt = 1.0 - v
+    return (
+        (mt**3)[..., None] * seg[:, None, 0]
+        + (3 * mt * mt * v)[..., None] * seg[:, None, 1]
+        + (3 * mt * v * v)[..., None] * seg[:, None, 2]
+        + (v**3)[..., None] * seg[:, None, 3]
+    )
+
+
+def _newton(seg: np.ndarray, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """One Newton step of each parameter towards the foot of its point."""
+    mt = 1.0 - v
+    pt = _eval_rows(seg, v)
+    d1c = 3.0 * np.diff(seg, axis=1)[:, None]  # (P, 1, 3, 2)
+    d1 = (mt * mt)[..., None] * d1c[:, :, 0] + (2 * mt * v)[..., None] * d1c[:, :, 1] + (v * v)[..., None] * d1c[:, :, 2]
+    d2c = 6.0 * np.diff(seg, n=2, axis=1)[:, None]
+    d2 = mt[..., None] * d2c[:, :, 0] + v[..., None] * d2c[:, :, 1]
+    diff = pt - q
+    num = (diff * d1).sum(axis=-1)
+    den = (d1 * d1).sum(axis=-1) + (diff * d2).sum(axis=-1)
+    step = np.where(np.abs(den) > 1e-12, num / np.where(np.abs(den) > 1e-12, den, 1.0), 0.0)
+    return np.clip(v - step, 0.0, 1.0)
+
+
+def _lengths(curves: np.ndarray) -> np.ndarray:
+    """Arc lengths ``(N,)`` of cubics ``(N, 4, 2)`` (8-point Gauss-Legendre, 2 panels)."""
+    c = np.asarray(curves, dtype=np.float64).reshape(-1, 4, 2)
+    t = np.concatenate([(_GL_X + 1.0) / 4.0, (_GL_X + 3.0) / 4.0])
+    wts = np.concatenate([_GL_W, _GL_W]) / 4.0
+    d = _deriv(c, t)
+    return (np.hypot(d[..., 0], d[..., 1]) * wts).sum(axis=1)
+
+
+def _sample(chains: list[np.ndarray]) -> tuple[np.ndarray, ...]:
+    """Samples about :data:`SAMPLE_SPACING` apart on every chain: points ``(S, 2)``, unit
+    tangents ``(S, 2)``, chain index ``(S,)``, chain position ``(S,)`` and speed
+    ``|dB/du|`` ``(S,)``."""
+    if not chains:
+        z = np.zeros((0, 2))
+        return z, z.copy(), np.zeros(0, np.int64), np.zeros(0), np.zeros(0)
+    segs = np.concatenate(chains)
+    cid = np.concatenate([np.full(len(ch), k, dtype=np.int64) for k, ch in enumerate(chains)])
+    sidx = np.concatenate([np.arange(len(ch)) for ch in chains])
+    poly = np.hypot(*np.diff(segs, axis=1).transpose(2, 0, 1)).sum(axis=1)
+    counts = np.maximum(2, np.ceil(poly / SAMPLE_SPACING).astype(np.int64) + 1)
+    seg_of = np.repeat(np.arange(len(segs)), counts)
+    starts = np.cumsum(counts) - counts
+    t = (np.arange(len(seg_of)) - starts[seg_of]) / (counts[seg_of] - 1.0)
+    cc = segs[seg_of]
+    mt = 1.0 - t
+    xy = np.einsum("sk,skd->sd", np.stack([mt**3, 3 * mt * mt * t, 3 * mt * t * t, t**3], axis=1), cc)
+    der = np.einsum("sk,skd->sd", np.stack([mt * mt, 2 * mt * t, t * t], axis=1), 3.0 * np.diff(cc, axis=1))
+    norm = np.hypot(der[:, 0], der[:, 1])
+    speed = np.maximum(norm, 1e-9)
+    der = np.where((norm > 1e-12)[:, None], der, cc[:, 3] - cc[:, 0])
+    tan = der / np.maximum(np.hypot(der[:, 0], der[:, 1]), 1e-300)[:, None]
+    return xy, tan, cid[seg_of], sidx[seg_of] + t, speed
+
+
+def _normals(c: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Unit normals ``(N, M, 2)``; the chord's normal where the derivative vanishes."""
+    d1 = _deriv(c, t)
+    norm = np.hypot(d1[..., 0], d1[..., 1])
+    chord = np.broadcast_to((c[:, 3] - c[:, 0])[:, None, :], d1.shape)
+    d1 = np.where((norm > 1e-12)[..., None], d1, chord)
+    tg = d1 / np.maximum(np.hypot(d1[..., 0], d1[..., 1]), 1e-300)[..., None]
+    return np.stack([-tg[..., 1], tg[..., 0]], axis=-1)
+
+
+def _bilinear(image: np.ndarray, pts: np.ndarray) -> np.ndarray:
+    """Bilinear samples of ``image`` ``(H, W)`` at pixel points ``(..., 2)`` (pixel centres
+    at ``i + 0.5``; zero outside)."""
+    from scipy.ndimage import map_coordinates
+
+    flat = np.asarray(pts, dtype=np.float64).reshape(-1, 2)
+    vals = map_coordinates(image, [flat[:, 1] - 0.5, flat[:, 0] - 0.5], order=1, mode="constant", cval=0.0)
+    return vals.reshape(np.shape(pts)[:-1])
+
+
+# ---------------------------------------------------------------------------------------
+# Ring surgery
+# ---------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class RingReuse:
+    """One outline ring rebuilt from candidates: a closed chain and where it came from."""
+
+    curves: np.ndarray
+    """``(K, 4, 2)`` closed chain in pixels, in the ring's direction of travel."""
+    reused: np.ndarray
+    """``(K,)`` bool: the segment is a piece of a candidate (exact, up to the end points of
+    joins, which move by at most :data:`JOIN_DISTANCE` / 2, and in-line extensions)."""
+    pieces: tuple[tuple[int, float, float, bool], ...]
+    """``(candidate, u_start, u_end, forward)`` of every reused stretch in ring order
+    (positions: segment index plus parameter on the candidate)."""
+    bridges: int
+    """New cubics made for gaps (bridges and corner extensions)."""
+    corners: int
+    reused_length: float
+    """Length of the candidate pieces (pixels), extensions excluded."""
+    extended_length: float
+    """Length by which straight pieces were extended along themselves to corners."""
+    total_length: float
+
+    @property
+    def reused_share(self) -> float:
+        return self.reused_length / self.total_length if self.total_length > 0 else 0.0
+
+
+@dataclass
+class _Piece:
+    chain: int
+    forward: bool
+    i0: int  # first ring vertex (rotated index)
+    i1: int  # last ring vertex
+    u0: float
+    u1: float
+    segs: np.ndarray | None = None
+    extended: float = 0.0  # length added by in-line corner extensions
+
+
+def reuse_ring(
+    ring: np.ndarray,
+    candidates: Candidates,
+    *,
+    stroke_width: float,
+    coverage: np.ndarray | None = None,
+) -> RingReuse | None:
+    """Rebuild one closed outline ring ``(N, 2)`` (pixels, each vertex once, about a pixel
+    apart, as :class:`semlayer.types.AmodalPart.outline`) from ``candidates`` (see the module
+    docstring). ``coverage`` (``(H, W)`` ink in [0, 1]) confirms corners of the drawing.
+    Returns ``None`` when the ring touches no candidate long enough to reuse.
+    """
+    pts = np.asarray(ring, dtype=np.float64)
+    if pts.ndim != 2 or pts.shape[1] != 2 or len(pts) < 3 or not np.all(np.isfinite(pts)):
+        raise ValueError(f"ring must be finite (N >= 3, 2) points, got shape {pts.shape}")
+    if not (math.isfinite(stroke_width) and stroke_width > 0):
+        raise ValueError(f"stroke_width must be positive, got {stroke_width!r}")
+    if len(candidates) == 0:
+        return None
+    w = float(stroke_width)
+    m = len(pts)
+    tol = MATCH_TOLERANCE + MATCH_TOLERANCE_PER_WIDTH * w
+
+    # 1. Contacts: per vertex and per (candidate, direction) column, the nearest sample.
+    cols, match, best_u = _contacts(pts, _ring_tangents(pts), candidates, tol)
+    if match is None:
+        return None
+    match = _fill_holes(match, MATCH_HOLE)
+
+    # 2. Greedy cover of the ring by contact stretches, from after a gap (or from the
+    #    longest stretch when the ring touches candidates all round).
+    order = (np.arange(m) + _cover_start(match)) % m
+    match, best_u, rp = match[order], best_u[order], pts[order]
+    arc = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(rp, axis=0).T))])
+    perimeter = float(arc[-1] + np.hypot(*(rp[0] - rp[-1])))
+    stretches = _cover(match, arc, max(MIN_PIECE, MIN_PIECE_PER_WIDTH * w))
+    if not stretches:
+        return None
+
+    # 3. Cut the candidates at the stretch ends (the end vertices' feet on them).
+    ends = [(cols[col][0], best_u[i, col], rp[i]) for col, i0, i1 in stretches for i in (i0, i1)]
+    feet = _project_many(candidates, ends)
+    pieces = []
+    for k, (col, i0, i1) in enumerate(stretches):
+        chain_id, forward = cols[col]
+        p = _Piece(chain_id, forward, i0, i1, feet[2 * k], feet[2 * k + 1])
+        p.segs = _span(candidates.chains[chain_id], candidates.closed[chain_id], p.u0, p.u1, forward)
+        if p.segs is not None:
+            pieces.append(p)
+    if not pieces:
+        return None
+
+    # 4. A candidate that runs on to its next stretch joins them with its own curves.
+    pieces = _merge_continuations(pieces, candidates, rp, arc, perimeter, w)
+
+    # 5. Gaps between consecutive stretches (the one across the ring's start included).
+    #    Fills may move piece ends (joins, in-line extensions), so assemble afterwards.
+    fills = []
+    bridges = corners = 0
+    k = len(pieces)
+    if k == 1 and pieces[0].segs is not None and _is_closed(pieces[0].segs):
+        fills.append(np.zeros((0, 4, 2)))
+    else:
+        for j in range(k):
+            p, q = pieces[j], pieces[(j + 1) % k]
+            fill, nb, nc = _fill_gap(p, q, _gap_points(rp, p.i1, q.i0), w, coverage)
+            fills.append(fill)
+            bridges += nb
+            corners += nc
+    segs_all: list[np.ndarray] = []
+    flags: list[np.ndarray] = []
+    for p, fill in zip(pieces, fills):
+        segs_all += [p.segs, fill]
+        flags += [np.ones(len(p.segs), bool), np.zeros(len(fill), bool)]
+    curves, reused = _clean(np.concatenate(segs_all), np.concatenate(flags))
+    lengths = _lengths(curves)
+    extended = float(sum(p.extended for p in pieces))
+    return RingReuse(
+        curves=curves,
+        reused=reused,
+        pieces=tuple((p.chain, p.u0, p.u1, p.forward) for p in pieces),
+        bridges=int(bridges),
+        corners=int(corners),
+        reused_length=float(lengths[reused].sum()) - extended,
+        extended_length=extended,
+        total_length=float(lengths.sum()),
+    )
+
+
+def _is_closed(segs: np.ndarray) -> bool:
+    return bool(np.all(segs[-1, 3] == segs[0, 0]))
+
+
+def _ring_tangents(pts: np.ndarray) -> np.ndarray:
+    d = np.roll(pts, -TANGENT_STEP, axis=0) - np.roll(pts, TANGENT_STEP, axis=0)
+    n = np.hypot(d[:, 0], d[:, 1])
+    return d / np.where(n > 1e-12, n, 1.0)[:, None]
+
+
+def _contacts(
+    pts: np.ndarray, tangents: np.ndarray, cand: Candidates, tol: float
+) -> tuple[list[tuple[int, bool]], np.ndarray | None, np.ndarray | None]:
+    """Columns ``(candidate, forward)``, the contact matrix ``(M, C)`` bool and, per vertex
+    and column, the chain position of the vertex's foot estimated from its nearest sample
+    (``(M, C)``). Distances are measured to the samples' tangent lines."""
+    s = len(cand.sample_xy)
+    if s == 0:
+        return [], None, None
+    k = min(MATCH_NEIGHBOURS, s)
+    _, idx = cand.tree.query(pts, k=k, distance_upper_bound=tol + SAMPLE_SPACING)
+    idx = idx.reshape(len(pts), -1)
+    vi, kj = np.nonzero(idx < s)
+    if len(vi) == 0:
+        return [], None, None
+    si = idx[vi, kj]
+    tg = cand.sample_tangent[si]
+    rel = pts[vi] - cand.sample_xy[si]
+    along = (rel * tg).sum(axis=1)
+    perp = np.abs(rel[:, 0] * tg[:, 1] - rel[:, 1] * tg[:, 0])
+    dots = (tangents[vi] * tg).sum(axis=1)
+    ok = (perp <= tol) & (np.abs(along) <= SAMPLE_SPACING) & (np.abs(dots) >= math.cos(math.radians(MATCH_ANGLE_DEG)))
+    if not ok.any():
+        return [], None, None
+    vi, kj, si, along, dots = vi[ok], kj[ok], si[ok], along[ok], dots[ok]
+    keys, col = np.unique(cand.sample_chain[si] * 2 + (dots < 0), return_inverse=True)
+    cols = [(int(kk // 2), not bool(kk % 2)) for kk in keys]
+    match = np.zeros((len(pts), len(keys)), dtype=bool)
+    match[vi, col] = True
+    best_u = np.zeros((len(pts), len(keys)))
+    u = cand.sample_u[si] + along / cand.sample_speed[si]
+    # Neighbours come nearest first: write the farthest first, so the nearest stays.
+    order = np.argsort(-kj, kind="stable")
+    best_u[vi[order], col[order]] = u[order]
+    return cols, match, best_u
+
+
+def _fill_holes(match: np.ndarray, hole: int) -> np.ndarray:
+    """Misses of at most ``hole`` vertices between contacts of one column closed (cyclic)."""
+    m = len(match)
+    if hole <= 0 or m <= hole + 1:
+        return match
+    left = np.full(match.shape, hole + 2)
+    right = np.full(match.shape, hole + 2)
+    for sft in range(hole, 0, -1):
+        left = np.where(np.roll(match, sft, axis=0), sft, left)
+        right = np.where(np.roll(match, -sft, axis=0), sft, right)
+    return match | (left + right <= hole + 1)
+
+
+def _cover_start(match: np.ndarray) -> int:
+    """Where the cover starts: the first contact after a vertex with none, or, when every
+    vertex has contact, the start of the longest single-column stretch."""
+    m = len(match)
+    anyc = match.any(axis=1)
+    if not anyc.all():
+        g = int(np.flatnonzero(~anyc)[0])
+        after = np.flatnonzero(np.roll(anyc, -g))
+        return int((g + after[0]) % m)
+    best, best_len = 0, -1
+    for c in range(match.shape[1]):
+        col = match[:, c]
+        if col.all():
+            return 0
+        for st in np.flatnonzero(col & ~np.roll(col, 1)):
+            ln = int(np.argmin(np.roll(col, -st)))
+            if ln > best_len:
+                best, best_len = int(st), ln
+    return best
+
+
+def _cover(match: np.ndarray, arc: np.ndarray, min_piece: float) -> list[tuple[int, int, int]]:
+    """Greedy cover of the (rotated, linear) ring by contact stretches ``(col, i0, i1)``:
+    from each uncovered contact, the column that stays in contact longest."""
+    m = len(match)
+    idx = np.where(~match, np.arange(m)[:, None], m)
+    next_miss = np.minimum.accumulate(idx[::-1], axis=0)[::-1]  # first miss at or after i
+    anyc = match.any(axis=1)
+    out: list[tuple[int, int, int]] = []
+    pos = int(np.argmax(anyc)) if anyc.any() else m
+    while pos < m:
+        reach = np.where(match[pos], next_miss[pos], pos)
+        col = int(np.argmax(reach))
+        end = int(reach[col]) - 1
+        if arc[end] - arc[pos] >= min_piece:
+            out.append((col, pos, end))
+            nxt = end + 1
+        else:
+            nxt = pos + 1
+        rest = np.flatnonzero(anyc[nxt:])
+        pos = nxt + int(rest[0]) if len(rest) else m
+    return out
+
+
+def _project_many(cand: Candidates, queries: list[tuple[int, float, np.ndarray]]) -> list[float]:
+    """Chain positions of the feet of points on candidates, each searched on the segment of
+    its initial guess and its neighbours (Newton from the guess on each, clamped)."""
+    segs, ts, pts, base, owner = [], [], [], [], []
+    for q, (chain_id, u, p) in enumerate(queries):
+        chain = cand.chains[chain_id]
+        n = len(chain)
+        k = int(min(max(math.floor(u), 0), n - 1))
+        for kk, t0 in ((k, u - k), (k - 1, 1.0), (k + 1, 0.0)):
+            if 0 <= kk < n or cand.closed[chain_id]:
+                kk %= n
+                segs.append(chain[kk])
+                ts.append(min(max(t0, 0.0), 1.0))
+                pts.append(p)
+                base.append(kk)
+                owner.append(q)
+    c = np.stack(segs)
+    t = np.array(ts)
+    p = np.stack(pts)
+    for _ in range(PROJECT_NEWTON_STEPS):
+        mt = 1.0 - t
+        b = _point_rows(c, t)
+        d1c = 3.0 * np.diff(c, axis=1)
+        d2c = 6.0 * np.diff(c, n=2, axis=1)
+        d1 = (mt * mt)[:, None] * d1c[:, 0] + (2 * mt * t)[:, None] * d1c[:, 1] + (t * t)[:, None] * d1c[:, 2]
+        d2 = mt[:, None] * d2c[:, 0] + t[:, None] * d2c[:, 1]
+        diff = b - p
+        num = (diff * d1).sum(axis=1)
+        den = (d1 * d1).sum(axis=1) + (diff * d2).sum(axis=1)
+        t = np.clip(t - np.where(den > 1e-12, num / np.where(den > 1e-12, den, 1.0), 0.0), 0.0, 1.0)
+    dist = np.hypot(*(_point_rows(c, t) - p).T)
+    best: dict[int, tuple[float, float]] = {}
+    for j, q in enumerate(owner):
+        if q not in best or dist[j] < best[q][0]:
+            best[q] = (float(dist[j]), base[j] + float(t[j]))
+    return [best[q][1] for q in range(len(queries))]
+
+
+def _point_rows(c: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """``c[i]`` at ``t[i]``: ``(N, 2)``."""
+    mt = 1.0 - t
+    return (
+        (mt**3)[:, None] * c[:, 0] + (3 * mt * mt * t)[:, None] * c[:, 1]
+        + (3 * mt * t * t)[:, None] * c[:, 2] + (t**3)[:, None] * c[:, 3]
+    )
+
+
+def _snap_u(chain: np.ndarray, u: float) -> float:
+    """``u`` moved to the nearest knot when within :data:`MIN_SEGMENT` of it (arc length)."""
+    n = len(chain)
+    k = int(min(max(math.floor(u), 0), n - 1))
+    t = u - k
+    poly = float(np.hypot(*np.diff(chain[k], axis=0).T).sum())
+    eps = MIN_SEGMENT / max(poly, 1e-12)
+    if t <= eps:
+        return float(k)
+    if t >= 1.0 - eps:
+        return float(k + 1)
+    return u
+
+
+def _span(chain: np.ndarray, closed: bool, u0: float, u1: float, forward: bool) -> np.ndarray | None:
+    """The exact sub-chain of ``chain`` from position ``u0`` to ``u1`` in the direction of
+    travel (``forward``: increasing positions; a closed chain wraps, and ``u0 == u1`` there
+    is the whole chain), ``(K, 4, 2)``; ``None`` when empty."""
+    n = len(chain)
+    a, b = _snap_u(chain, u0), _snap_u(chain, u1)
+    if not forward:
+        a, b = b, a
+    if closed:
+        a %= n
+        b %= n
+        if b <= a:
+            b += n
+    elif b <= a:
+        return None
+    segs = []
+    k = int(math.floor(a))
+    while k < b:
+        lo, hi = max(a - k, 0.0), min(b - k, 1.0)
+        if hi > lo:
+            seg = chain[k % n]
+            segs.append(seg.copy() if (lo == 0.0 and hi == 1.0) else _sub(seg, lo, hi))
+        k += 1
+    if not segs:
+        return None
+    out = np.stack(segs)
+    out[1:, 0] = out[:-1, 3]
+    return out if forward else bz.reverse_chain(out)
+
+
+def _gap_points(rp: np.ndarray, i1: int, i0: int) -> np.ndarray:
+    """Ring vertices strictly between ``i1`` and ``i0`` (cyclic, rotated indices)."""
+    if i0 > i1:
+        return rp[i1 + 1 : i0]
+    return np.vstack([rp[i1 + 1 :], rp[:i0]])
+
+
+def _end(segs: np.ndarray, last: bool) -> tuple[np.ndarray, np.ndarray]:
+    """End point and unit direction of travel at the end (``last``) or start of a chain."""
+    if last:
+        return segs[-1, 3].copy(), _end_tangents(segs[-1:], at_end=True)[0]
+    return segs[0, 0].copy(), _end_tangents(segs[:1], at_end=False)[0]
+
+
+def _merge_continuations(pieces: list[_Piece], cand: Candidates, rp, arc, perimeter: float, w: float) -> list[_Piece]:
+    """Consecutive stretches on one candidate (same direction) joined by the candidate's own
+    curves between them, where that way is short and near the ring (a corner of the input,
+    which the ring rounds; a few missed vertices)."""
+    out = [pieces[0]]
+    for q in pieces[1:]:
+        merged = _try_continue(out[-1], q, cand, rp, arc, perimeter, w)
+        if merged is None:
+            out.append(q)
+        else:
+            out[-1] = merged
+    # Across the ring's start (the last stretch runs on into the first, or into itself).
+    merged = _try_continue(out[-1], out[0], cand, rp, arc, perimeter, w)
+    if merged is not None:
+        if len(out) == 1:
+            return [merged]
+        merged.i0 = out[-1].i0
+        out[0] = merged
+        out.pop()
+    return out
+
+
+def _try_continue(p: _Piece, q: _Piece, cand: Candidates, rp, arc, perimeter, w) -> _Piece | None:
+    if p.chain != q.chain or p.forward != q.forward:
+        return None
+    chain = cand.chains[p.chain]
+    closed = cand.closed[p.chain]
+    ring_way = (arc[q.i0] - arc[p.i1]) if q.i0 > p.i1 else (perimeter - arc[p.i1] + arc[q.i0])
+    if p is q:  # one stretch all round a closed candidate
+        if not closed:
+            return None
+    way = _span(chain, closed, p.u1, q.u0, p.forward)
+    if way is not None:
+        if float(_lengths(way).sum()) > CONTINUE_FACTOR * ring_way + w:
+            return None
+        gap = _gap_points(rp, p.i1, q.i0)
+        if len(gap) and _curve_distance(way, gap).max() > CONTINUE_DEVIATION * w + MATCH_TOLERANCE:
+            return None
+    elif np.hypot(*(q.segs[0, 0] - p.segs[-1, 3])) > JOIN_DISTANCE:
+        return None
+    if p is q:
+        whole = chain.copy()  # all round: the candidate as it is, uncut
+        if not p.forward:
+            whole = bz.reverse_chain(whole)
+        return _Piece(p.chain, p.forward, p.i0, q.i1, 0.0, 0.0, whole, p.extended + q.extended)
+    segs = _span(chain, closed, p.u0, q.u1, p.forward)
+    if segs is None:
+        return None
+    return _Piece(p.chain, p.forward, p.i0, q.i1, p.u0, q.u1, segs, p.extended + q.extended)
+
+
+def _fill_gap(p: _Piece, q: _Piece, gap: np.ndarray, w: float, coverage: np.ndarray | None) -> tuple[np.ndarray, int, int]:
+    """New cubics from the end of ``p`` to the start of ``q`` (``(K, 4, 2)``, maybe empty),
+    the number of new cubics and of corners made. May move ``p``'s end and ``q``'s start
+    (joins, and in-line corner extensions of straight ends)."""
+    a, ta = _end(p.segs, True)
+    b, tb = _end(q.segs, False)
+    empty = np.zeros((0, 4, 2))
+    if np.hypot(*(b - a)) <= JOIN_DISTANCE:
+        _move_end(p, q, 0.5 * (a + b))
+        return empty, 0, int(_turn(ta, tb) >= CORNER_MIN_TURN_DEG)
+    x = _corner(a, ta, b, tb, gap, w, coverage)
+    if x is not None:
+        segs = []
+        if not _extend_line(p, x, last=True):
+            if np.hypot(*(x - a)) > MIN_SEGMENT:
+                segs.append(bz.line_cubic(a, x))
+            else:
+                _move_end(p, None, x)
+        if not _extend_line(q, x, last=False):
+            if np.hypot(*(b - x)) > MIN_SEGMENT:
+                segs.append(bz.line_cubic(x, b))
+            else:
+                _move_end(None, q, x)
+        if segs:
+            segs[0][0] = p.segs[-1, 3]
+            segs[-1][3] = q.segs[0, 0]
+        else:
+            _move_end(p, q, x)
+        return (np.stack(segs) if segs else empty), len(segs), 1
+    bridge = _bridge(a, ta, b, tb, gap, w)
+    bridge[0, 0] = p.segs[-1, 3]
+    bridge[-1, 3] = q.segs[0, 0]
+    return bridge, len(bridge), 0
+
+
+def _turn(ta: np.ndarray, tb: np.ndarray) -> float:
+    return math.degrees(math.acos(float(np.clip(np.dot(ta, tb), -1.0, 1.0))))
+
+
+def _corner(a, ta, b, tb, gap, w, coverage) -> np.ndarray | None:
+    """The corner where the tangent lines out of ``a`` and into ``b`` meet, when it is a
+    corner of the drawing (on ink, the ring rounding it) or the one the completer drew (the
+    ring runs along both lines); else ``None``."""
+    turn = _turn(ta, tb)
+    if turn < CORNER_MIN_TURN_DEG or turn > 179.0:
+        return None
+    den = ta[0] * tb[1] - ta[1] * tb[0]  # a + lam ta = b - mu tb
+    if abs(den) < 1e-12:
+        return None
+    r = b - a
+    lam = (r[0] * tb[1] - r[1] * tb[0]) / den
+    mu = (ta[0] * r[1] - ta[1] * r[0]) / den
+    reach = CORNER_REACH * w + float(np.hypot(*r))
+    if lam < -JOIN_DISTANCE or mu < -JOIN_DISTANCE or lam > reach or mu > reach:
+        return None
+    x = a + max(lam, 0.0) * ta
+    dev = _polyline_distance(gap, np.stack([a, x, b])).max() if len(gap) else 0.0
+    if dev <= CORNER_TOLERANCE:
+        return x
+    if coverage is None:
+        return None
+    phi = math.radians(180.0 - turn)  # interior angle
+    rounding = 0.5 * w * (1.0 / max(math.sin(phi / 2.0), 1e-3) - 1.0)
+    ink = float(_bilinear(coverage, x[None])[0])
+    if ink >= CORNER_INK and dev <= rounding + MATCH_TOLERANCE + MATCH_TOLERANCE_PER_WIDTH * w:
+        return x
+    return None
+
+
+def _extend_line(p: _Piece, x: np.ndarray, *, last: bool) -> bool:
+    """Move the straight end segment of a piece to ``x`` when ``x`` lies on its line (a line
+    extended along itself is the same line); ``False`` when that end is not straight."""
+    seg = p.segs[-1] if last else p.segs[0]
+    if not _is_line(seg):
+        return False
+    a, b = seg[0], seg[3]
+    d = b - a
+    ln = float(np.hypot(*d))
+    if ln < 1e-12:
+        return False
+    r = x - a
+    if abs(float(r[0] * d[1] - r[1] * d[0])) / ln > 1e-6 * max(1.0, ln):
+        return False
+    new = bz.line_cubic(a, x) if last else bz.line_cubic(x, b)
+    p.extended += float(np.hypot(*(new[3] - new[0]))) - ln
+    if last:
+        p.segs[-1] = new
+    else:
+        p.segs[0] = new
+    return True
+
+
+def _is_line(seg: np.ndarray) -> bool:
+    """A cubic with its handles at a third and two thirds of its chord (to 1e-9)."""
+    p0, p1, p2, p3 = seg
+    d = p3 - p0
+    return bool(np.abs(p1 - p0 - d / 3.0).max() <= 1e-9 and np.abs(p2 - p0 - 2.0 * d / 3.0).max() <= 1e-9)
+
+
+def _move_end(p: _Piece | None, q: _Piece | None, x: np.ndarray) -> None:
+    """Move ``p``'s end and ``q``'s start to ``x`` (their handles move along)."""
+    if p is not None:
+        s = p.segs[-1]
+        s[2] += x - s[3]
+        s[3] = x
+    if q is not None:
+        s = q.segs[0]
+        s[1] += x - s[0]
+        s[0] = x
+
+
+def _bridge(a, ta, b, tb, gap, w) -> np.ndarray:
+    """G1 cubic(s) from ``a`` (leaving along ``ta``) to ``b`` (arriving along ``tb``) that
+    follow the ring's points ``gap`` between them: ``(K, 4, 2)``. One cubic when it stays
+    within :data:`BRIDGE_TOLERANCE` (plus a share of ``w``) of the points; else the points
+    are split at the one farthest from it, the ring's own direction taken there, and each
+    half bridged the same way (at most :data:`BRIDGE_MAX_DEPTH` times)."""
+    tol = BRIDGE_TOLERANCE + BRIDGE_TOLERANCE_PER_WIDTH * w
+    return np.stack(_bridge_rec(a, ta, b, tb, gap, tol, BRIDGE_MAX_DEPTH))
+
+
+def _bridge_rec(a, ta, b, tb, gap, tol, depth) -> list[np.ndarray]:
+    single = bz.bridge(a, ta, b, tb)
+    if len(gap) <= 2 or depth == 0:
+        return [single]
+    dist = _curve_distance(single[None], gap)
+    j = int(np.argmax(dist))
+    if dist[j] <= tol:
+        return [single]
+    j = min(max(j, 1), len(gap) - 2)
+    lo, hi = max(j - TANGENT_STEP, 0), min(j + TANGENT_STEP, len(gap) - 1)
+    t = gap[hi] - gap[lo]
+    n = float(np.hypot(*t))
+    m = gap[j]
+    if n < 1e-9 or np.hypot(*(m - a)) < 1e-6 or np.hypot(*(b - m)) < 1e-6:
+        return [single]
+    t = t / n
+    return _bridge_rec(a, ta, m, t, gap[:j], tol, depth - 1) + _bridge_rec(m, t, b, tb, gap[j + 1 :], tol, depth - 1)
+
+
+def _curve_distance(curves: np.ndarray, pts: np.ndarray) -> np.ndarray:
+    """Distance ``(P,)`` from points to cubics ``(N, 4, 2)``, measured on their polylines of
+    :data:`DISTANCE_SAMPLES` samples each (over-estimates by a hair)."""
+    t = np.linspace(0.0, 1.0, DISTANCE_SAMPLES + 1)
+    poly = _eval(np.asarray(curves, dtype=np.float64).reshape(-1, 4, 2), t).reshape(-1, 2)
+    return _polyline_distance(pts, poly)
+
+
+def _polyline_distance(pts: np.ndarray, poly: np.ndarray) -> np.ndarray:
+    """Distance ``(P,)`` from points ``(P, 2)`` to the polyline ``(V, 2)``."""
+    a, b = poly[:-1], poly[1:]
+    d = b - a
+    l2 = np.maximum((d * d).sum(axis=1), 1e-300)
+    rel = pts[:, None, :] - a[None]
+    t = np.clip((rel * d[None]).sum(axis=2) / l2[None], 0.0, 1.0)
+    foot = a[None] + t[..., None] * d[None]
+    return np.hypot(*(pts[:, None, :] - foot).transpose(2, 0, 1)).min(axis=1)
+
+
+def _clean(curves: np.ndarray, reused: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Close the chain exactly and drop segments of (near) zero length."""
+    c = curves.copy()
+    c[1:, 0] = c[:-1, 3]
+    c[-1, 3] = c[0, 0]
+    poly = np.hypot(*np.diff(c, axis=1).transpose(2, 0, 1)).sum(axis=1)
+    keep = poly > 1e-6
+    if keep.all() or not keep.any():
+        return c, reused
+    c, r = c[keep], reused[keep]
+    c[1:, 0] = c[:-1, 3]
+    c[-1, 3] = c[0, 0]
+    return c, r

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from semlayer.backends.classical.masks import bbox
+from semlayer.backends.classical.segment import find_faces
 from semlayer.types import AmodalPart, Drawing, VisiblePart
 
 
@@ -25,27 +26,16 @@ class FacesSegmenter:
     def segment(self, drawing: Drawing) -> list[VisiblePart]:
         from scipy import ndimage
 
-        ink = drawing.ink
         w = drawing.stroke_width
-        labels, n = ndimage.label(~ink)
-        border = np.unique(np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]]))
-        sizes = np.bincount(labels.ravel(), minlength=n + 1)
-        keep = np.ones(n + 1, dtype=bool)
-        keep[0] = False
-        keep[border] = False
-        keep &= sizes >= max(2.0, self.min_face_area * w * w)
-        seeds = np.where(keep[labels], labels, 0)
-        if not seeds.any():
-            return [VisiblePart(id=0, mask=ink.copy(), kind="thin")]
-        _, (iy, ix) = ndimage.distance_transform_edt(seeds == 0, return_indices=True)
-        nearest = seeds[iy, ix]
-        region = ink | (seeds > 0)
-        parts = []
-        for lab in np.flatnonzero(keep):
-            mask = region & (nearest == lab)
-            if mask.any():
-                parts.append(VisiblePart(id=len(parts), mask=mask, kind="closed", face=seeds == lab))
-        return parts
+        faces, white = find_faces(drawing.ink, self.min_face_area * w * w)
+        if not faces.any():
+            return [VisiblePart(id=0, mask=drawing.ink.copy(), kind="thin")]
+        _, (iy, ix) = ndimage.distance_transform_edt(faces == 0, return_indices=True)
+        nearest = np.where(~white | (faces > 0), faces[iy, ix], 0)
+        return [
+            VisiblePart(id=k - 1, mask=nearest == k, kind="closed", face=faces == k)
+            for k in range(1, int(faces.max()) + 1)
+        ]
 
 
 @dataclass(frozen=True)

@@ -36,10 +36,9 @@ from pathlib import Path
 
 import numpy as np
 
-from semlayer.config import PipelineConfig
+from semlayer.config import STAGES, PipelineConfig, with_overrides
 
 SIZE = 512
-STAGES = ("segment", "complete", "vectorize")
 METRICS = ("seg_miou", "seg_pq", "full_miou", "occ_miou", "occ_cd", "order_acc", "fidelity")
 PERCENT_METRICS = ("seg_miou", "seg_pq", "full_miou", "occ_miou", "order_acc", "fidelity")
 BASELINES: tuple[tuple[str, dict[str, str]], ...] = (
@@ -336,30 +335,9 @@ def write_gallery(rows: list[dict], pred_dir: Path, out_dir: Path, *, count: int
 # Command line
 
 
-def _parse_value(text: str):
-    try:
-        return json.loads(text)
-    except ValueError:
-        return text
-
-
-def _main_config(backends: list[str], options: list[str]) -> tuple[PipelineConfig, str]:
-    cfg = PipelineConfig()
-    names = []
-    for item in backends:
-        stage, sep, name = item.partition("=")
-        if not sep or stage not in STAGES or not name:
-            raise ValueError(f"--backend expects STAGE=NAME with STAGE one of {', '.join(STAGES)}, got {item!r}")
-        cfg = replace(cfg, **{stage: replace(getattr(cfg, stage), backend=name)})
-        names.append(f"{stage}={name}")
-    for item in options:
-        key, sep, value = item.partition("=")
-        stage, dot, opt = key.partition(".")
-        if not sep or not dot or stage not in STAGES or not opt:
-            raise ValueError(f"--option expects STAGE.KEY=VALUE, got {item!r}")
-        stage_cfg = getattr(cfg, stage)
-        cfg = replace(cfg, **{stage: replace(stage_cfg, options={**stage_cfg.options, opt: _parse_value(value)})})
-        names.append(f"{stage}.{opt}={value}")
+def _main_config(backends: list[str], options: list[str], order: str | None = None) -> tuple[PipelineConfig, str]:
+    cfg = with_overrides(PipelineConfig(), backends=backends, options=options, order=order)
+    names = list(backends) + list(options) + ([f"order={order}"] if order else [])
     return cfg, "semlayer" + (f" ({', '.join(names)})" if names else "")
 
 
@@ -371,6 +349,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--baselines", action="store_true", help="also run the baselines: no completion, convex hull, faces between strokes")
     p.add_argument("--backend", action="append", default=[], metavar="STAGE=NAME", help="backend of a stage; repeatable")
     p.add_argument("--option", action="append", default=[], metavar="STAGE.KEY=VALUE", help="backend option; repeatable")
+    p.add_argument("--order", choices=("weighted", "paper"), default=None, help="ILP objective of the layer order")
     p.add_argument("--jobs", type=int, default=None, help="worker processes (default: all cores)")
     p.add_argument("--limit", type=int, default=None, help="only the first N cases (sorted by name)")
     p.add_argument("--oracle-stroke-width", action="store_true", help="give the pipeline the true stroke width from meta.json")
@@ -491,7 +470,7 @@ def main(argv: list[str] | None = None) -> int:
     except SystemExit as exc:
         return int(exc.code or 0)
     try:
-        config, name = _main_config(args.backend, args.option)
+        config, name = _main_config(args.backend, args.option, args.order)
         inputs = ("svg", "png") if args.input == "both" else (args.input,)
         runs = [Run(name=name, input=i, config=config) for i in inputs]
         if args.baselines:

@@ -13,8 +13,8 @@ import os
 import sys
 from dataclasses import replace
 from pathlib import Path
-from typing import Any
 
+from semlayer.config import STAGES
 from semlayer.errors import InputError, SemlayerError
 
 _EXTERNAL = {
@@ -22,14 +22,6 @@ _EXTERNAL = {
     "data": ("semlayer.data.cli", "build datasets and benchmark cases from icon sets"),
     "train": ("semlayer.training.cli", "train the generative backends (semlayer[diffusion])"),
 }
-STAGES = ("segment", "complete", "vectorize")
-
-
-def _parse_value(text: str) -> Any:
-    try:
-        return json.loads(text)
-    except ValueError:
-        return text
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -65,26 +57,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _config_from_args(args: argparse.Namespace):
-    from semlayer.config import PipelineConfig
+    from semlayer.config import PipelineConfig, with_overrides
 
-    cfg = PipelineConfig()
-    for item in args.backend:
-        stage, sep, name = item.partition("=")
-        if not sep or stage not in STAGES or not name:
-            raise InputError(f"--backend expects STAGE=NAME with STAGE one of {', '.join(STAGES)}, got {item!r}")
-        stage_cfg = getattr(cfg, stage)
-        cfg = replace(cfg, **{stage: replace(stage_cfg, backend=name)})
-    for item in args.option:
-        key, sep, value = item.partition("=")
-        stage, dot, opt = key.partition(".")
-        if not sep or not dot or stage not in STAGES or not opt:
-            raise InputError(f"--option expects STAGE.KEY=VALUE, got {item!r}")
-        stage_cfg = getattr(cfg, stage)
-        options = dict(stage_cfg.options)
-        options[opt] = _parse_value(value)
-        cfg = replace(cfg, **{stage: replace(stage_cfg, options=options)})
-    if args.order:
-        cfg = replace(cfg, order=replace(cfg.order, objective=args.order))
+    try:
+        cfg = with_overrides(PipelineConfig(), backends=args.backend, options=args.option, order=args.order)
+    except ValueError as exc:
+        raise InputError(str(exc)) from None
     if args.stroke_width is not None:
         if args.stroke_width <= 0:
             raise InputError("--stroke-width must be positive")

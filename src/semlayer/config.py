@@ -5,6 +5,8 @@ The defaults here are the single source of truth; the CLI only overrides what th
 
 from __future__ import annotations
 
+import json
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any, Literal
 
@@ -50,7 +52,8 @@ class OrderConfig:
     dp_max_parts: int = 14
     evidence_weight: float = 10.0
     """Reward, in units of ``stroke_width ** 2`` pixels, per unit of the completion
-    backend's depth evidence (:attr:`semlayer.types.AmodalPart.above`); 0 ignores it."""
+    backend's depth evidence (:attr:`semlayer.types.AmodalPart.above`), in the weighted
+    objective only; 0 ignores it."""
     min_overlap: int = 8
     """Overlaps of at most this many pixels count as none in the ``paper`` objective's 0/1
     indicators (anti-aliasing makes touching parts overlap by a few pixels)."""
@@ -91,3 +94,44 @@ class PipelineConfig:
         if vectorize is not None:
             cfg = replace(cfg, vectorize=replace(cfg.vectorize, backend=vectorize))
         return cfg
+
+
+STAGES = ("segment", "complete", "vectorize")
+"""Stages whose backend can be chosen by name."""
+
+
+def _parse_value(text: str) -> Any:
+    try:
+        return json.loads(text)
+    except ValueError:
+        return text
+
+
+def with_overrides(
+    config: PipelineConfig,
+    *,
+    backends: Sequence[str] = (),
+    options: Sequence[str] = (),
+    order: str | None = None,
+) -> PipelineConfig:
+    """Apply command-line style overrides: ``backends`` as ``STAGE=NAME``, ``options`` as
+    ``STAGE.KEY=VALUE`` (VALUE parsed as JSON when it parses), ``order`` an ILP objective.
+    Raises ``ValueError`` naming the first malformed item."""
+    cfg = config
+    for item in backends:
+        stage, sep, name = item.partition("=")
+        if not sep or stage not in STAGES or not name:
+            raise ValueError(f"--backend expects STAGE=NAME with STAGE one of {', '.join(STAGES)}, got {item!r}")
+        cfg = replace(cfg, **{stage: replace(getattr(cfg, stage), backend=name)})
+    for item in options:
+        key, sep, value = item.partition("=")
+        stage, dot, opt = key.partition(".")
+        if not sep or not dot or stage not in STAGES or not opt:
+            raise ValueError(f"--option expects STAGE.KEY=VALUE, got {item!r}")
+        stage_cfg = getattr(cfg, stage)
+        cfg = replace(cfg, **{stage: replace(stage_cfg, options={**stage_cfg.options, opt: _parse_value(value)})})
+    if order is not None:
+        if order not in ("weighted", "paper"):
+            raise ValueError(f"order objective must be 'weighted' or 'paper', got {order!r}")
+        cfg = replace(cfg, order=replace(cfg.order, objective=order))
+    return cfg

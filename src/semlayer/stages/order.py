@@ -352,7 +352,11 @@ def order_layers(
     config = config or OrderConfig()
     visible = [p.visible for p in parts]
     evidence = depth_evidence(parts)
-    if evidence.any() and config.evidence_weight > 0:
+    # The paper's form is kept as written: coverage terms only. The weighted form adds the
+    # completion backend's depth evidence (T-junctions): a completion that stops right at
+    # an occluder's edge leaves no hidden area to reward, and the order would then rest on
+    # the tie-break alone.
+    if config.objective == "weighted" and evidence.any() and config.evidence_weight > 0:
         scale = config.evidence_weight * (stroke_width or 1.0) ** 2
         prior = scale * evidence if prior is None else prior + scale * evidence
     problem = build_problem(

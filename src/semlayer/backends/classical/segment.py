@@ -60,6 +60,31 @@ def _large_components(mask: np.ndarray, min_area: float) -> np.ndarray:
     return renumber[labels]
 
 
+def _drop_attached(labels: np.ndarray, ink: np.ndarray, min_area: float) -> np.ndarray:
+    """Remove components smaller than ``min_area`` that touch ink outside themselves."""
+    from scipy import ndimage
+
+    n = int(labels.max())
+    if not n:
+        return labels
+    sizes = np.bincount(labels.ravel(), minlength=n + 1)
+    small = np.flatnonzero(sizes < min_area)
+    small = small[small > 0]
+    if small.size == 0:
+        return labels
+    out = labels.copy()
+    for lab in small:
+        box = bbox(labels == lab, 3)
+        comp = labels[box] == lab
+        ring = ndimage.binary_dilation(comp, iterations=2) & ~comp
+        if (ring & ink[box]).any():
+            out[box][comp] = 0
+    renumber = np.zeros(n + 1, dtype=np.int64)
+    kept = np.unique(out[out > 0])
+    renumber[kept] = np.arange(1, kept.size + 1)
+    return renumber[out]
+
+
 @dataclass(frozen=True)
 class ClassicalSegmenter:
     min_face_area: float = 0.2
@@ -71,6 +96,10 @@ class ClassicalSegmenter:
     """Thin parts smaller than ``min_thin_area * w**2`` pixels are dropped into their neighbours."""
     min_open_area: float = 2.0
     """Open strokes need at least ``min_open_area * w**2`` pixels (about two widths long)."""
+    min_attached_area: float = 4.5
+    """Thin parts and open strokes attached to other ink need ``min_attached_area * w**2``
+    pixels: smaller ones are the ink wedges where strokes meet at a sharp tip or at a
+    grazing junction, part of the outline they sit on (a free-standing dot stays a part)."""
 
     def segment(self, drawing: Drawing) -> list[VisiblePart]:
         from scipy import ndimage
@@ -91,6 +120,7 @@ class ClassicalSegmenter:
         seeds = ink2 & (dist > r0 + 0.5)
         thin = dilate(seeds, r0 + 0.5) & ink2 if seeds.any() else np.zeros_like(ink)
         thin_labels = _large_components(thin, self.min_thin_area * w * w)
+        thin_labels = _drop_attached(thin_labels, ink2, self.min_attached_area * w * w)
 
         # 3. Open strokes: ink whose neighbourhood (about one stroke width) sees one face only.
         size = 2 * (int(np.ceil(w / 2.0)) + 1) + 1
@@ -98,6 +128,7 @@ class ClassicalSegmenter:
         hi = ndimage.maximum_filter(nearest_face, size=size)
         open_ink = ink2 & (lo == hi) & (thin_labels == 0)
         open_labels = _large_components(open_ink, self.min_open_area * w * w)
+        open_labels = _drop_attached(open_labels, ink2 & (thin_labels == 0), self.min_attached_area * w * w)
 
         # 4. Seeds of every part (faces, thin parts, open strokes); every other ink pixel
         # joins its nearest seed.

@@ -138,7 +138,7 @@ def build_problem(
                 values, counts = np.unique(sig, return_counts=True)
                 for v, c in zip(values.tolist(), counts.tolist()):
                     terms.append(CoverageTerm(i, int(v), sign * float(c)))
-    pairwise = _tie_break([int(a.sum()) for a in amodal])
+    pairwise = tie_break([int(a.sum()) for a in amodal])
     if prior is not None:
         pairwise = pairwise + np.asarray(prior, dtype=np.float64)
     return OrderProblem(n, tuple(terms), pairwise)
@@ -182,7 +182,7 @@ def visible_cores(visible: Sequence[np.ndarray], stroke_width: float) -> list[np
     return cores
 
 
-def _tie_break(areas: Sequence[int]) -> np.ndarray:
+def tie_break(areas: Sequence[int]) -> np.ndarray:
     """Reward below 0.5 in total for putting smaller parts above larger ones."""
     n = len(areas)
     t = np.zeros((n, n))

@@ -397,27 +397,23 @@ class ClassicalCompleter:
                 last = (last + 1) % k
             before = runs[r - 1]
             after = runs[(last + 1) % k]
-            len_before = (c.s[before[1]] - c.s[before[0]]) if before[1] > before[0] else c.s[-1] - c.s[before[0]] + c.s[before[1]]
-            len_after = (c.s[after[1]] - c.s[after[0]]) if after[1] > after[0] else c.s[-1] - c.s[after[0]] + c.s[after[1]]
-            trim_b = min(self.trim * w, 0.3 * len_before)
-            trim_a = min(self.trim * w, 0.3 * len_after)
-            i_exit = _index_at(c, runs[r][0], -trim_b)
-            i_entry = _index_at(c, after[0], trim_a)
-            t_exit, straight_out, k_out = _direction(c, theta, i_exit, -min(self.tangent_window * w, 0.5 * len_before))
-            t_entry, straight_in, k_in = _direction(c, theta, i_entry, min(self.tangent_window * w, 0.5 * len_after))
-            e = _End(c.part, 0, c.pts[i_exit], t_exit, straight_out, k_out, i_exit, frozenset())
-            f = _End(c.part, 0, c.pts[i_entry], t_entry, straight_in, k_in, i_entry, frozenset())
+            len_before = _run_length(c, before[0], before[1])
+            len_after = _run_length(c, after[0], after[1])
+            i_exit = _index_at(c, runs[r][0], -min(self.trim * w, 0.3 * len_before))
+            i_entry = _index_at(c, after[0], min(self.trim * w, 0.3 * len_after))
+            e = _end_at(c, theta, i_exit, -min(self.tangent_window * w, 0.5 * len_before), 0, ())
+            f = _end_at(c, theta, i_entry, min(self.tangent_window * w, 0.5 * len_after), 0, ())
             _, bend = self._bridge(e, f, w)
             total += bend
         return total
 
     @staticmethod
     def _provisional_rank(parts: Sequence[VisiblePart], votes: np.ndarray) -> np.ndarray:
-        from semlayer.stages.order import OrderProblem, _tie_break, solve
+        from semlayer.stages.order import OrderProblem, solve, tie_break
 
         n = len(parts)
         areas = [int(p.mask.sum()) for p in parts]
-        pairwise = votes + _tie_break(areas)
+        pairwise = votes + tie_break(areas)
         if n > 14:
             # Greedy for very many parts: sort by net votes, ties by area.
             net = votes.sum(axis=1) - votes.sum(axis=0)
@@ -432,13 +428,12 @@ class ClassicalCompleter:
     # -- 3 ---------------------------------------------------------------------------
     def _ends(self, c, rank, w, exits, entries, blocks) -> None:
         i = c.part
-        n = len(c.pts)
         hidden = [lab >= 0 and rank[lab] > rank[i] for _, _, lab in c.runs]
         # A visible span shorter than a couple of stroke widths between hidden spans gives
         # no reliable ends to continue from: treat it as hidden.
         k = len(c.runs)
         for r, (start, end, _) in enumerate(c.runs):
-            length = (c.s[end] - c.s[start]) if end > start else c.s[-1] - c.s[start] + c.s[end]
+            length = _run_length(c, start, end)
             if not hidden[r] and hidden[r - 1] and hidden[(r + 1) % k] and length < 2.0 * w:
                 hidden[r] = True
         if not any(hidden) or all(hidden):
@@ -466,17 +461,13 @@ class ClassicalCompleter:
         for b, runs_idx in enumerate(own_blocks):
             start = c.runs[runs_idx[0]][0]
             end = c.runs[runs_idx[-1]][1]
-            length = (c.s[end] - c.s[start]) if end > start else (c.s[-1] - c.s[start] + c.s[end])
+            length = _run_length(c, start, end)
             trim = min(self.trim * w, 0.3 * length)
             win = min(self.tangent_window * w, 0.5 * length)
             i_entry = _index_at(c, start, trim)
             i_exit = _index_at(c, end, -trim)
-            t_entry, straight_in, k_in = _direction(c, theta, i_entry, win)
-            t_exit, straight_out, k_out = _direction(c, theta, i_exit, -win)
-            occ_before = occl_after[b - 1]
-            occ_after = occl_after[b]
-            entries.append(_End(i, b, c.pts[i_entry].copy(), t_entry, straight_in, k_in, i_entry, frozenset(occ_before)))
-            exits.append(_End(i, b, c.pts[i_exit].copy(), t_exit, straight_out, k_out, i_exit, frozenset(occ_after)))
+            entries.append(_end_at(c, theta, i_entry, win, b, occl_after[b - 1]))
+            exits.append(_end_at(c, theta, i_exit, -win, b, occl_after[b]))
             blocks[(i, b)] = (len(entries) - 1, len(exits) - 1)
 
     # -- 4 ---------------------------------------------------------------------------
@@ -873,8 +864,19 @@ def _direction(c: _Contour, theta: np.ndarray, i: int, window: float) -> tuple[n
     return t, straight, curvature
 
 
+def _run_length(c: _Contour, start: int, end: int) -> float:
+    """Arc length from vertex ``start`` to vertex ``end`` (exclusive end; may wrap)."""
+    return float(c.s[end] - c.s[start]) if end > start else float(c.s[-1] - c.s[start] + c.s[end])
+
+
+def _end_at(c: _Contour, theta: np.ndarray, index: int, window: float, block: int, occluders) -> _End:
+    """The contour end at vertex ``index``; ``window`` < 0 measures its tangent behind it
+    (an exit), > 0 ahead of it (an entry)."""
+    tangent, straight, curvature = _direction(c, theta, index, window)
+    return _End(c.part, block, c.pts[index].copy(), tangent, straight, curvature, index, frozenset(occluders))
+
+
 def _span(c: _Contour, i_from: int, i_to: int) -> np.ndarray:
-    n = len(c.pts)
     if i_to >= i_from:
         return c.pts[i_from : i_to + 1]
     return np.vstack([c.pts[i_from:], c.pts[: i_to + 1]])

@@ -90,6 +90,10 @@ class ClassicalCompleter:
     hull_single: bool = False
     """Also complete single occluded parts to their convex hull where that stays hidden."""
     use_ellipse: bool = True
+    ellipse_min_span: float = 120.0
+    """Degrees of the ellipse the visible outline must cover for the ellipse prior."""
+    ellipse_max_growth: float = 4.0
+    """The ellipse prior may at most multiply the visible area by this."""
     use_corners: bool = True
 
     def complete(self, drawing: Drawing, parts: Sequence[VisiblePart]) -> list[AmodalPart]:
@@ -672,11 +676,12 @@ class ClassicalCompleter:
                 tol = 0.7 + self.ellipse_tolerance * w
                 vis_area = sum(abs(geo.signed_area(contours[m].pts)) for m in members if m in contours)
                 ell_area = math.pi * ell[2] * ell[3]
+                span = _angular_span(ell, own_pts)
                 if (
                     dist.max() < tol
-                    and ell_area < 2.5 * max(vis_area, 1.0)
-                    and _angular_span(ell, own_pts) > 180
-                    and _coverage(ell, own_pts, 1.5) > 0.45
+                    and ell_area < self.ellipse_max_growth * max(vis_area, 1.0)
+                    and span > self.ellipse_min_span
+                    and _coverage(ell, own_pts, 1.5) > self.ellipse_min_span / 400.0
                 ):
                     ring = geo.ellipse_points(ell)
                     if geo.signed_area(ring) < 0:

@@ -61,7 +61,9 @@ class OrderConfig:
 
 @dataclass(frozen=True)
 class VectorizeConfig:
-    backend: str = "fit"
+    backend: str = "reuse"
+    """``reuse``: SVG input keeps its own curves (:mod:`semlayer.backends.reuse`), bitmaps
+    and parts without outline rings get ``fit``; ``fit``; ``potrace``."""
     tolerance: float = 0.35
     """Maximum distance in pixels between a fitted curve and the traced outline."""
     decimals: int | None = None

@@ -8,10 +8,13 @@ curves, cut exactly where the contact starts and ends; hidden spans get G1 bridg
 input, parts without outline rings, open strokes and rings that touch no input curve fall
 back to :class:`semlayer.backends.vectorize.FitVectorizer`.
 
-``VectorPath.stats`` (also in the ``--json`` report) gets ``reused_share`` (share of the
-outline's length that is input curves, 0..1), ``bridges`` (new cubics made for hidden spans
-and corners), ``nodes``, ``potrace_nodes`` (with ``compare_potrace``), ``source`` and the
-``backend`` name.
+``VectorPath.stats`` (also in the ``--json`` report, per part): ``reused_share`` (share of
+the outline's length made of pieces of input curves, 0..1), ``extended_share`` (share made
+of straight input segments extended along themselves to a corner), ``bridges`` (new cubics
+made for hidden spans and corners), ``corners``, ``seam_angle_deg`` (largest tangent turn
+where a bridge meets a reused piece: 0 for G1 bridges), ``nodes``, ``length_px`` (outline
+length in pixels), ``potrace_nodes`` (with ``compare_potrace``, else ``None``), ``source`` and
+``backend`` (``"reuse"``, or ``"reuse (fit fallback)"`` with ``reused_share`` 0).
 """
 
 from __future__ import annotations
@@ -23,11 +26,23 @@ import numpy as np
 
 from semlayer.backends.vectorize import DEFAULT_TOLERANCE, FitVectorizer, _check_part, potrace_node_count
 from semlayer.geometry import bezier as bz
-from semlayer.geometry.curve_reuse import Candidates, reuse_candidates, reuse_ring
+from semlayer.geometry.curve_reuse import MERGE_TOLERANCE, Candidates, _Grid, _span, reuse_candidates, reuse_ring
 from semlayer.geometry.svg_curves import chains_to_pixels, read_curves
 from semlayer.types import AmodalPart, Drawing, VectorPath
 
-_OPTIONS = ("compare_potrace", "fit_options")
+_OPTIONS = ("compare_potrace", "fit_options", "merge_tolerance")
+OPEN_SLACK = 1.5
+"""Pixels beyond half the stroke width within which an open part's ink counts as drawn ..."""
+OPEN_MISS_SHARE = 0.15
+"""... by the reused centre lines; more of its visible ink farther away: fit fallback."""
+OPEN_MIN_LENGTH = 2.0
+"""Reused open stretches shorter than this (pixels, or the stroke width) are dropped."""
+
+
+def _open_span(chain: np.ndarray, u0: float, u1: float) -> np.ndarray | None:
+    """The exact piece of a chain between positions ``u0 < u1`` (segment index plus
+    parameter), ``(K, 4, 2)``."""
+    return _span(chain, False, u0, u1, True)
 
 
 class ReuseVectorizer:
@@ -35,7 +50,10 @@ class ReuseVectorizer:
 
     ``tolerance`` is the fit fallback's (pixels). Options: ``compare_potrace`` (bool: also
     trace each part's shape mask with potrace and record its node count), ``fit_options``
-    (dict passed to the :class:`FitVectorizer` fallback).
+    (dict passed to the :class:`FitVectorizer` fallback), ``merge_tolerance`` (pixels, for
+    flattened input: how far merged stroke-side cubics may stray from the input's segments,
+    default :data:`semlayer.geometry.curve_reuse.MERGE_TOLERANCE`; 0 keeps every input
+    segment).
     """
 
     def __init__(self, tolerance: float = DEFAULT_TOLERANCE, **options: Any) -> None:
@@ -46,6 +64,10 @@ class ReuseVectorizer:
         if not isinstance(fit_options, dict):
             raise ValueError(f"fit_options must be a dict, got {type(fit_options).__name__}")
         self.compare_potrace = bool(options.get("compare_potrace", False))
+        merge = options.get("merge_tolerance", MERGE_TOLERANCE)
+        if not (isinstance(merge, (int, float)) and math.isfinite(merge) and merge >= 0):
+            raise ValueError(f"merge_tolerance must be a number of pixels >= 0, got {merge!r}")
+        self.merge_tolerance = float(merge)
         self._fit = FitVectorizer(tolerance, **fit_options)
         self._cache: tuple[Drawing, Candidates] | None = None
 
@@ -54,17 +76,28 @@ class ReuseVectorizer:
         """The part's shape outline (the stroke centre line) in user units."""
         _check_part(drawing, part)
         cand = self._candidates(drawing)
-        if cand is None or part.outline is None or part.kind == "open" or len(cand) == 0:
-            return self._fallback(drawing, part, "no input curves" if cand is None or len(cand) == 0 else "no outline")
+        if cand is None or len(cand) == 0:
+            return self._fallback(drawing, part, "no input curves")
+        if part.kind == "open":
+            path = self._open_part(drawing, part, cand)
+            return path if path is not None else self._fallback(drawing, part, "no stroked input curve")
+        if part.outline is None:
+            return self._fallback(drawing, part, "no outline")
         w = float(drawing.stroke_width)
         rings = []
         reused_len = extended_len = total_len = 0.0
         bridges = corners = fitted = 0
+        seam = 0.0
         for poly in part.outline:
             ring = np.asarray(poly, dtype=np.float64)
             if len(ring) > 3 and np.allclose(ring[0], ring[-1]):
                 ring = ring[:-1]
-            res = reuse_ring(ring, cand, stroke_width=w, coverage=drawing.coverage) if len(ring) >= 3 else None
+            res = None
+            if len(ring) >= 3:
+                try:
+                    res = reuse_ring(ring, cand, stroke_width=w, coverage=drawing.coverage)
+                except ValueError:  # a degenerate gap (coincident ends, zero tangent): fit it
+                    res = None
             if res is None:
                 chain = self._fit_ring(drawing, part, ring)
                 if chain is None:
@@ -80,6 +113,7 @@ class ReuseVectorizer:
             total_len += res.total_length
             bridges += res.bridges
             corners += res.corners
+            seam = max(seam, res.seam_angle)
         if not rings:
             return self._fallback(drawing, part, "no ring reused")
         user = tuple(drawing.canvas.to_user(r.reshape(-1, 2)).reshape(r.shape) for r in rings)
@@ -94,11 +128,73 @@ class ReuseVectorizer:
             "length_px": round(total_len, 2),
             "bridges": int(bridges),
             "corners": int(corners),
+            "seam_angle_deg": round(seam, 4),
             "nodes": int(sum(len(r) for r in user)),
             "subpaths": len(user),
             "potrace_nodes": potrace_node_count(part.shape) if self.compare_potrace and part.shape is not None else None,
         }
         return VectorPath(subpaths=user, closed=True, stats=stats)
+
+    # -- open strokes ------------------------------------------------------------------
+    def _open_part(self, drawing: Drawing, part: AmodalPart, cand: Candidates) -> VectorPath | None:
+        """An open stroke of stroked input: the stretches of the input's centre lines that run
+        inside the part's painted region, exact (cut at the first and last sample inside).
+        ``None`` when there are none, or when they leave more than
+        :data:`OPEN_MISS_SHARE` of the part's visible ink farther than ``w / 2`` (plus
+        :data:`OPEN_SLACK`) from them."""
+        w = float(drawing.stroke_width)
+        own = np.array([off == 0.0 for off in cand.offsets], dtype=bool)
+        if not own.any():
+            return None
+        h, wd = part.amodal.shape
+        sel = own[cand.sample_chain]
+        xy, cid, uu = cand.sample_xy[sel], cand.sample_chain[sel], cand.sample_u[sel]
+        col = np.clip(np.floor(xy[:, 0]).astype(np.int64), 0, wd - 1)
+        row = np.clip(np.floor(xy[:, 1]).astype(np.int64), 0, h - 1)
+        inside = part.amodal[row, col]
+        # Runs of consecutive inside samples of one chain.
+        brk = np.concatenate([[True], (cid[1:] != cid[:-1]) | (inside[1:] != inside[:-1])])
+        starts = np.flatnonzero(brk)
+        ends = np.concatenate([starts[1:], [len(cid)]])
+        pieces: list[np.ndarray] = []
+        for a, b in zip(starts.tolist(), ends.tolist()):
+            if not inside[a] or b - a < 2:
+                continue
+            c = int(cid[a])
+            chain = cand.chains[c]
+            u0, u1 = float(uu[a]), float(uu[b - 1])
+            whole = a == 0 or cid[a - 1] != c
+            whole &= b == len(cid) or cid[b] != c
+            if whole:
+                piece = chain.copy()
+            else:
+                piece = _open_span(chain, u0, u1)
+            if piece is not None and float(np.sum(bz.arc_length(piece))) >= max(w, OPEN_MIN_LENGTH):
+                pieces.append(piece)
+        if not pieces:
+            return None
+        # The pieces must account for the part's visible ink.
+        dense = np.concatenate([bz.evaluate(pc, np.linspace(0.0, 1.0, 33)).reshape(-1, 2) for pc in pieces])
+        ys, xs = np.nonzero(part.visible)
+        if len(xs):
+            reach = w / 2.0 + OPEN_SLACK
+            q, _ = _Grid(dense, reach).pairs(np.stack([xs + 0.5, ys + 0.5], axis=1), reach)
+            if 1.0 - len(np.unique(q)) / len(xs) > OPEN_MISS_SHARE:
+                return None
+        user = tuple(drawing.canvas.to_user(pc.reshape(-1, 2)).reshape(pc.shape) for pc in pieces)
+        stats: dict[str, Any] = {
+            "backend": "reuse",
+            "source": "input curves",
+            "reused_share": 1.0,
+            "extended_share": 0.0,
+            "length_px": round(float(sum(np.sum(bz.arc_length(pc)) for pc in pieces)), 2),
+            "bridges": 0,
+            "corners": 0,
+            "nodes": int(sum(len(pc) for pc in user)),
+            "subpaths": len(user),
+            "potrace_nodes": None,
+        }
+        return VectorPath(subpaths=user, closed=False, stats=stats)
 
     # -- helpers -----------------------------------------------------------------------
     def _candidates(self, drawing: Drawing) -> Candidates | None:
@@ -113,7 +209,9 @@ class ReuseVectorizer:
         except ValueError:
             return None
         px = chains_to_pixels(chains, canvas.scale, canvas.offset)
-        cand = reuse_candidates(px, stroke_width=float(drawing.stroke_width), coverage=drawing.coverage)
+        cand = reuse_candidates(
+            px, stroke_width=float(drawing.stroke_width), coverage=drawing.coverage, merge_tolerance=self.merge_tolerance
+        )
         self._cache = (drawing, cand)
         return cand
 

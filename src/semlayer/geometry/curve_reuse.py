@@ -11,14 +11,14 @@ Two steps, both in pixel coordinates (x right, y down, as :class:`semlayer.types
    centre line. For stroked input (``paint="stroke"`` chains) that is the input path itself,
    reused as it is. For flattened line art (``paint="fill"`` chains: the two sides of every
    stroke as one compound fill) each side is offset by half the stroke width towards the
-   ink (:func:`offset_toward`: per segment, the cubic with the exact offset's end points and
-   end derivatives, halved exactly until it is within :data:`OFFSET_TOLERANCE` of the true
-   offset; exact for lines and circular arcs). Round joins and caps (arcs of radius ``w / 2``
-   around a centre-line vertex) collapse to a point and are dropped. Consecutive offset
-   segments that meet smoothly are then joined pairwise into single cubics where one cubic
-   stays within :data:`MERGE_TOLERANCE` of both (:func:`merge_segments`; flattening tools
-   write circles as 8 to 16 quadratics), so that the offset candidates are compact; stroked
-   input is never merged.
+   ink. Flattening tools write a stroke's sides as many short quadratics (8 to 16 for a
+   circle, each straying about 0.1 px from it), so consecutive segments that meet smoothly
+   are first merged pairwise into single cubics wherever one stays within
+   :data:`MERGE_TOLERANCE` of the segments it replaces (:func:`merge_segments`; 0 turns
+   this off). Each segment is then offset (:func:`offset_toward`: the cubic with the exact
+   offset's end points and end tangents, handle lengths fitted to it, halved exactly until
+   within :data:`OFFSET_TOLERANCE`; exact for lines). Round joins and caps (arcs of radius
+   ``w / 2`` around a centre-line vertex) collapse to a point and are dropped.
 2. :func:`reuse_ring`: one closed outline ring (the completer's centre-line polyline) is
    matched against the candidates: vertices within :data:`MATCH_TOLERANCE` of a candidate,
    running the same way (up to :data:`MATCH_ANGLE_DEG`), form contact stretches; a greedy
@@ -57,14 +57,21 @@ dropped (a round join or cap around a centre-line vertex, or an offset past a cu
 KNOT_SNAP = 0.1
 """Consecutive offset segments whose ends are at most this far apart are joined at the
 midpoint; farther apart (a corner of the stroke's side), the candidate is cut there."""
-MERGE_TOLERANCE = 0.2
+MERGE_TOLERANCE = 0.15
 """Flattened input only: consecutive segments of a stroke's side are merged into one cubic
-where it stays within this of them (errors of repeated merges added up). Flattening tools
-write circles as 8 to 16 quadratics that stray by about 0.1 px from the circle; one cubic
-per quarter circle follows them within about 0.15 px. 0 keeps the input's segments."""
+where it stays within this of all the input segments it replaces. Flattening tools write
+circles as 8 to 16 quadratics that stray by about 0.1 px from the circle, so one cubic per
+quarter circle is some 0.13 px from them. On the tuning set, 0 / 0.1 / 0.15 / 0.2 px gave
+133 / 101 / 98 / 98 % of potrace's nodes at 98.3 / 98.2 / 98.2 / 98.1 % fidelity."""
 MERGE_ANGLE_DEG = 3.0
 """Only segments meeting at a knot whose tangents agree to this angle are merged."""
-MERGE_SAMPLES = 8
+MERGE_SAMPLES = 4
+MERGE_ROUNDS = 3
+"""Least-squares / Newton rounds of a merge fit at most (until the parameters move by
+less than :data:`MERGE_PARAM_EPS`) ..."""
+MERGE_PARAM_EPS = 1e-4
+MERGE_CHECK_STEPS = 1
+"""... and Newton steps before its distance to the samples is measured."""
 """Samples per segment in a merge's least-squares fit and check."""
 MERGE_MAX_TURN_DEG = 100.0
 """Merged cubics turn at most this much."""
@@ -81,9 +88,10 @@ MATCH_TOLERANCE_PER_WIDTH = 0.03
 """... plus this share of the stroke width ..."""
 MATCH_ANGLE_DEG = 20.0
 """... where their directions agree to this angle."""
-MATCH_NEIGHBOURS = 6
-"""Candidate samples looked at per ring vertex."""
 MATCH_HOLE = 2
+MATCH_JUMP = 3.0
+"""Consecutive vertices whose candidate positions differ by more than this many segments
+are not one contact stretch."""
 """Misses of up to this many vertices inside a contact stretch are ignored."""
 MIN_PIECE = 3.0
 """Contact stretches shorter than this (ring arc length) are not reused ..."""
@@ -91,6 +99,9 @@ MIN_PIECE_PER_WIDTH = 0.25
 """... nor shorter than this share of the stroke width."""
 JOIN_DISTANCE = 0.15
 """Stretch ends closer than this are joined at their midpoint (no bridge)."""
+OVERLAP_JOIN = 0.5
+"""Overlapping stretches (the next begins behind the end of this one, running alongside)
+are cut back and joined when their ends are then at most this far apart."""
 MIN_SEGMENT = 0.05
 """Cuts within this arc length of a knot move to the knot (no sliver segments)."""
 CONTINUE_FACTOR = 1.5
@@ -105,6 +116,12 @@ CORNER_REACH = 2.5
 """Corner extensions are at most this many stroke widths (plus the gap) long."""
 CORNER_TOLERANCE = 0.75
 """The ring's points within this of the two extensions: the completer drew that corner."""
+MEET_REACH = 0.5
+"""Curves continued to a corner must cross within this many stroke widths of the
+tangent lines' corner ..."""
+MEET_MAX_PARAM = 1.0
+"""... and within this parameter range beyond their ends."""
+MEET_NEWTON_STEPS = 12
 CORNER_INK = 0.5
 """An extension corner on ink at least this dark is a corner of the drawing (the ring,
 built from the face's outline, rounds it by up to ``w/2 (1/sin(angle/2) - 1)``)."""
@@ -154,19 +171,69 @@ class Candidates:
     included)."""
     input_segments: int = 0
     """Input segments the candidates derive from (after dropping collapsed ones)."""
-    _tree: list = field(default_factory=list, repr=False, compare=False)
+    _grid: dict = field(default_factory=dict, repr=False, compare=False)
 
     def __len__(self) -> int:
         return len(self.chains)
 
-    @property
-    def tree(self):
-        """A ``scipy.spatial.cKDTree`` of the samples (built on first use)."""
-        if not self._tree:
-            from scipy.spatial import cKDTree
+    def near(self, points: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
+        """All (point, sample) pairs closer than ``radius``: index arrays ``(P,)`` into
+        ``points`` ``(M, 2)`` and into the samples (a uniform grid of ``radius`` cells, built
+        on first use for that radius)."""
+        pts = np.asarray(points, dtype=np.float64)
+        if len(self.sample_xy) == 0 or len(pts) == 0:
+            return np.zeros(0, np.int64), np.zeros(0, np.int64)
+        key = round(float(radius), 9)
+        if key not in self._grid:
+            self._grid[key] = _Grid(self.sample_xy, float(radius))
+        return self._grid[key].pairs(pts, float(radius))
 
-            self._tree.append(cKDTree(self.sample_xy))
-        return self._tree[0]
+
+class _Grid:
+    """Points binned in square cells of a given size (a dense table of cell starts and
+    counts), for fixed-radius neighbour queries."""
+
+    def __init__(self, xy: np.ndarray, cell: float) -> None:
+        self.cell = cell
+        self.xy = xy
+        ij = np.floor(xy / cell).astype(np.int64)
+        # Two empty cells of margin: any query cell next to a filled one has all its
+        # eight neighbours in the table.
+        self.lo = ij.min(axis=0) - 2
+        self.dims = ij.max(axis=0) - self.lo + 3
+        flat = self._flat(ij)
+        self.order = np.argsort(flat, kind="stable")
+        size = int(self.dims[0] * self.dims[1])
+        self.count = np.bincount(flat, minlength=size)
+        self.start = np.cumsum(self.count) - self.count
+
+    def _flat(self, ij: np.ndarray) -> np.ndarray:
+        rel = ij - self.lo
+        return rel[:, 0] * self.dims[1] + rel[:, 1]
+
+    def pairs(self, pts: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
+        ij = np.floor(pts / self.cell).astype(np.int64)
+        inside = np.all((ij >= self.lo + 1) & (ij < self.lo + self.dims - 1), axis=1)
+        base = self._flat(np.where(inside[:, None], ij, self.lo + 1))
+        qs, ss = [], []
+        for dx in (-1, 0, 1):
+            for dy in (-1, 0, 1):
+                cell = base + dx * self.dims[1] + dy
+                count = np.where(inside, self.count[cell], 0)
+                total = int(count.sum())
+                if total == 0:
+                    continue
+                q = np.repeat(np.arange(len(pts)), count)
+                offs = np.arange(total) - np.repeat(np.cumsum(count) - count, count)
+                qs.append(q)
+                ss.append(self.order[np.repeat(self.start[cell], count) + offs])
+        if not qs:
+            return np.zeros(0, np.int64), np.zeros(0, np.int64)
+        q = np.concatenate(qs)
+        si = np.concatenate(ss)
+        d = pts[q] - self.xy[si]
+        close = d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] <= radius * radius
+        return q[close], si[close]
 
 
 def reuse_candidates(
@@ -174,7 +241,7 @@ def reuse_candidates(
     *,
     stroke_width: float,
     coverage: np.ndarray | None = None,
-    merge_tolerance: float = MERGE_TOLERANCE,
+    merge_tolerance: float | None = None,
 ) -> Candidates:
     """The candidate reuse curves of a drawing's input chains (already in pixels).
 
@@ -184,8 +251,8 @@ def reuse_candidates(
     the rendered drawing) at :data:`SIDE_PROBE` px on either side of each segment; without
     ``coverage`` fill chains give no candidates. Segments whose two sides do not differ
     (inside the ink or outside it) are not stroke sides and are left out.
-    ``merge_tolerance``: see :func:`merge_segments` (0 keeps one candidate piece per
-    offset segment).
+    ``merge_tolerance``: see :func:`merge_segments` (default :data:`MERGE_TOLERANCE`; 0 keeps
+    the input's segments).
 
     >>> from semlayer.geometry.svg_curves import CurveChain
     >>> line = bz.line_cubic(np.array([0., 5.]), np.array([9., 5.]))[None]
@@ -195,7 +262,9 @@ def reuse_candidates(
     """
     if not (isinstance(stroke_width, (int, float)) and math.isfinite(stroke_width) and stroke_width > 0):
         raise ValueError(f"stroke_width must be positive, got {stroke_width!r}")
-    if not (math.isfinite(merge_tolerance) and merge_tolerance >= 0):
+    if merge_tolerance is None:
+        merge_tolerance = MERGE_TOLERANCE
+    if not (isinstance(merge_tolerance, (int, float)) and math.isfinite(merge_tolerance) and merge_tolerance >= 0):
         raise ValueError(f"merge_tolerance must be >= 0, got {merge_tolerance!r}")
     if coverage is not None:
         coverage = np.asarray(coverage, dtype=np.float64)
@@ -288,11 +357,6 @@ class OffsetPieces:
     start: np.ndarray
     error: np.ndarray
     kept: np.ndarray
-
-    def of(self, i: int) -> np.ndarray:
-        """Pieces of segment ``i``, ``(K, 4, 2)``."""
-        lo, hi = np.searchsorted(self.segment, [i, i + 1])
-        return self.curves[lo:hi]
 
 
 def offset_toward(curves: np.ndarray, lines: np.ndarray, distance: float | np.ndarray) -> OffsetPieces:
@@ -388,8 +452,10 @@ def _hermite_offset(segs: np.ndarray, d: np.ndarray, straight: np.ndarray) -> tu
     o = np.empty_like(segs)
     o[:, 0] = exact[:, 0]
     o[:, 3] = exact[:, -1]
-    o[:, 1] = o[:, 0] + factor[:, 0, None] * (segs[:, 1] - segs[:, 0])
-    o[:, 2] = o[:, 3] + factor[:, -1, None] * (segs[:, 2] - segs[:, 3])
+    f0 = np.where(np.isfinite(factor[:, 0]), factor[:, 0], 0.0)[:, None]  # vanishing
+    f1 = np.where(np.isfinite(factor[:, -1]), factor[:, -1], 0.0)[:, None]  # derivative: err = inf
+    o[:, 1] = o[:, 0] + f0 * (segs[:, 1] - segs[:, 0])
+    o[:, 2] = o[:, 3] + f1 * (segs[:, 2] - segs[:, 3])
     # Handle lengths by least squares against the exact offset (same parameters): exact
     # for a scaled copy (a circular arc's offset), never worse than the Hermite guess.
     h0 = o[:, 1] - o[:, 0]
@@ -494,10 +560,11 @@ def merge_segments(
     ``group[i]`` for segment ``i``, sorted): neighbours of one group that meet smoothly
     (:data:`MERGE_ANGLE_DEG`) are replaced, pair by pair and level by level, by the single
     cubic through their outer end points with their outer end tangents (handle lengths by
-    least squares, Newton reparametrisation) wherever it stays within ``tolerance`` of both;
-    errors add up over levels. ``lines``: ``(N,)`` straight segments (two collinear lines
-    become one line). Returns ``(curves, lines, group, error)`` of the merged segments,
-    ``error[i]`` a bound on segment ``i``'s distance from the segments it replaces.
+    least squares, Newton reparametrisation) wherever it stays within ``tolerance`` of all
+    the original segments it replaces (:data:`MERGE_SAMPLES` samples each). ``lines``:
+    ``(N,)`` straight segments (collinear lines become one line). Returns
+    ``(curves, lines, group, error)`` of the merged segments, ``error[i]`` the largest
+    sampled distance of segment ``i`` from the originals it replaces.
 
     >>> k = 4 / 3 * (math.sqrt(2) - 1)
     >>> q = np.array([[1., 0.], [1., k], [k, 1.], [0., 1.]]) * 50
@@ -515,6 +582,11 @@ def merge_segments(
         raise ValueError(f"lines and group must be ({len(c)},), got {ln.shape} and {g.shape}")
     if not (math.isfinite(tolerance) and tolerance >= 0):
         raise ValueError(f"tolerance must be >= 0, got {tolerance!r}")
+    u = np.arange(1, MERGE_SAMPLES + 1) / MERGE_SAMPLES
+    orig_pts = _eval(c, u)  # (N, S, 2), the last sample is the end point
+    orig_len = _lengths(c)
+    first = np.arange(len(c))  # originals first[i] .. last[i] make segment i
+    last = first.copy()
     err = np.zeros(len(c))
     cos_max = math.cos(math.radians(MERGE_ANGLE_DEG))
     changed = np.ones(len(c), dtype=bool)  # pairs of unchanged segments failed before
@@ -525,27 +597,108 @@ def merge_segments(
         j = np.flatnonzero(smooth)
         if not len(j):
             break
-        fit, fit_err = _merge_pairs(a[j], b[j])
-        total = fit_err + np.maximum(err[j], err[j + 1])
-        ok = total <= tolerance
+        fit, fit_err = _merge_fit(a[j], b[j], first[j], last[j + 1], orig_pts, orig_len)
+        ok = fit_err <= tolerance
         if not ok.any():
             break
-        j, fit, total = j[ok], fit[ok], total[ok]
+        j, fit, fit_err = j[ok], fit[ok], fit_err[ok]
         # Non-overlapping merges: every other pair of each run of adjacent mergeable pairs.
         new_run = np.concatenate([[True], np.diff(j) != 1])
         run_start = np.maximum.accumulate(np.where(new_run, np.arange(len(j)), 0))
         pick = (np.arange(len(j)) - run_start) % 2 == 0
-        j, fit, total = j[pick], fit[pick], total[pick]
+        j, fit, fit_err = j[pick], fit[pick], fit_err[pick]
         both_lines = ln[j] & ln[j + 1]
         c[j] = fit
-        err[j] = total
+        err[j] = fit_err
+        last[j] = last[j + 1]
         ln[j] = both_lines & np.array([_is_line(f) for f in fit], dtype=bool)
         changed = np.zeros(len(c), dtype=bool)
         changed[j] = True
         keep = np.ones(len(c), dtype=bool)
         keep[j + 1] = False
-        c, ln, g, err, changed = c[keep], ln[keep], g[keep], err[keep], changed[keep]
+        c, ln, g, err, changed, first, last = c[keep], ln[keep], g[keep], err[keep], changed[keep], first[keep], last[keep]
     return c, ln, g, err
+
+
+def _merge_fit(
+    a: np.ndarray, b: np.ndarray, o0: np.ndarray, o1: np.ndarray, orig_pts: np.ndarray, orig_len: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """One cubic per pair ``a[i]``, ``b[i]`` (consecutive, ``(P, 4, 2)`` each) from the start
+    of ``a`` to the end of ``b`` with their outer tangents, fitted to the samples of the
+    original segments ``o0[i] .. o1[i]``; and its largest distance to them ``(P,)`` (inf when
+    no sensible cubic exists)."""
+    p = len(a)
+    s = orig_pts.shape[1]
+    count = o1 - o0 + 1
+    lmax = int(count.max())
+    idx = np.minimum(o0[:, None] + np.arange(lmax)[None], o1[:, None])  # (P, L)
+    valid = np.arange(lmax)[None] < count[:, None]
+    q = orig_pts[idx].reshape(p, lmax * s, 2)
+    wts = np.repeat(valid, s, axis=1).astype(np.float64)
+    seg_len = np.where(valid, orig_len[idx], 0.0)
+    start = np.cumsum(seg_len, axis=1) - seg_len
+    tot = np.maximum(seg_len.sum(axis=1), 1e-300)
+    u = np.arange(1, s + 1) / s
+    v = ((start[:, :, None] + seg_len[:, :, None] * u[None, None]) / tot[:, None, None]).reshape(p, lmax * s)
+    v = np.clip(v, 0.0, 1.0)
+    p0, p3 = a[:, 0], b[:, 3]
+    t0 = _end_tangents(a, at_end=False)
+    t3 = _end_tangents(b, at_end=True)
+    chord = np.hypot(*(p3 - p0).T)
+    # Start from the cubic that the two would be halves of (split at their length ratio):
+    # its handles are theirs stretched; project the samples onto it first.
+    la = _lengths(a)
+    tau = np.clip(la / tot, 0.05, 0.95)
+    alpha0 = np.hypot(*(a[:, 1] - a[:, 0]).T) / tau
+    beta0 = np.hypot(*(b[:, 3] - b[:, 2]).T) / (1.0 - tau)
+    seg = np.stack([p0, p0 + alpha0[:, None] * t0, p3 - beta0[:, None] * t3, p3], axis=1)
+    v = _newton(seg, q, v)
+    for _ in range(MERGE_ROUNDS):
+        alpha, beta = _handles(p0, t0, p3, t3, q, v, wts)
+        bad = ~(np.isfinite(alpha) & np.isfinite(beta)) | (alpha <= 0) | (beta <= 0) | (alpha > 2 * tot) | (beta > 2 * tot)
+        alpha = np.where(bad, chord / 3.0, alpha)
+        beta = np.where(bad, chord / 3.0, beta)
+        seg = np.stack([p0, p0 + alpha[:, None] * t0, p3 - beta[:, None] * t3, p3], axis=1)
+        v_new = _newton(seg, q, v)
+        done = float(np.abs(v_new - v).max()) < MERGE_PARAM_EPS
+        v = v_new
+        if done:
+            break
+    for _ in range(MERGE_CHECK_STEPS):  # the samples' feet on the final cubic
+        v = _newton(seg, q, v)
+    diff = _eval_rows(seg, v) - q
+    err = np.where(wts > 0, np.hypot(diff[..., 0], diff[..., 1]), 0.0).max(axis=1)
+    turn = np.degrees(np.arccos(np.clip((t0 * t3).sum(axis=1), -1.0, 1.0)))
+    err = np.where(turn > MERGE_MAX_TURN_DEG, np.inf, err)
+    return seg, err
+
+
+def _handles(p0, t0, p3, t3, q, v, wts=None) -> tuple[np.ndarray, np.ndarray]:
+    """Least-squares handle lengths ``(P,)`` of cubics with fixed ends ``p0``, ``p3`` and
+    unit end tangents ``t0``, ``t3`` (``(P, 2)``) through points ``q`` ``(P, S, 2)`` at
+    parameters ``v`` ``(P, S)`` (optional weights ``(P, S)``)."""
+    mt = 1.0 - v
+    b0, b1, b2, b3 = mt**3, 3 * mt * mt * v, 3 * mt * v * v, v**3
+    if wts is not None:
+        b1w, b2w = b1 * wts, b2 * wts
+    else:
+        b1w, b2w = b1, b2
+    base = (b0 + b1)[..., None] * p0[:, None] + (b2 + b3)[..., None] * p3[:, None]
+    r = q - base
+    a1 = b1[..., None] * t0[:, None]
+    a2 = -b2[..., None] * t3[:, None]
+    a1w = b1w[..., None] * t0[:, None]
+    a2w = -b2w[..., None] * t3[:, None]
+    c11 = (a1w * a1).sum(axis=(1, 2))
+    c12 = (a1w * a2).sum(axis=(1, 2))
+    c22 = (a2w * a2).sum(axis=(1, 2))
+    x1 = (a1w * r).sum(axis=(1, 2))
+    x2 = (a2w * r).sum(axis=(1, 2))
+    det = c11 * c22 - c12 * c12
+    with np.errstate(divide="ignore", invalid="ignore"):
+        alpha = (x1 * c22 - x2 * c12) / det
+        beta = (c11 * x2 - c12 * x1) / det
+    return alpha, beta
 
 
 def _end_tangents(c: np.ndarray, *, at_end: bool) -> np.ndarray:
@@ -560,60 +713,6 @@ def _end_tangents(c: np.ndarray, *, at_end: bool) -> np.ndarray:
         d = np.where((np.hypot(v[:, 0], v[:, 1]) > 1e-12)[:, None], v, d)
     n = np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-300)
     return d / n[:, None]
-
-
-def _merge_pairs(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """One cubic per pair ``a[i]``, ``b[i]`` (consecutive, ``(P, 4, 2)`` each) and its largest
-    distance to samples of the pair ``(P,)`` (inf when no sensible cubic exists)."""
-    p = len(a)
-    u = np.linspace(0.0, 1.0, MERGE_SAMPLES + 2)[1:-1]
-    qa = _eval(a, u)
-    qb = _eval(b, u)
-    q = np.concatenate([qa, a[:, 3:4], qb], axis=1)  # (P, S, 2)
-    la = _lengths(a)
-    lb = _lengths(b)
-    tot = np.maximum(la + lb, 1e-300)
-    v = np.concatenate(
-        [(la[:, None] * u[None]) / tot[:, None], (la / tot)[:, None], (la[:, None] + lb[:, None] * u[None]) / tot[:, None]],
-        axis=1,
-    )
-    p0, p3 = a[:, 0], b[:, 3]
-    t0 = _end_tangents(a, at_end=False)
-    t3 = _end_tangents(b, at_end=True)
-    seg = np.empty((p, 4, 2))
-    for _ in range(2):
-        alpha, beta = _handles(p0, t0, p3, t3, q, v)
-        chord = np.hypot(*(p3 - p0).T)
-        bad = ~(np.isfinite(alpha) & np.isfinite(beta)) | (alpha <= 0) | (beta <= 0) | (alpha > 2 * tot) | (beta > 2 * tot)
-        alpha = np.where(bad, chord / 3.0, alpha)
-        beta = np.where(bad, chord / 3.0, beta)
-        seg = np.stack([p0, p0 + alpha[:, None] * t0, p3 - beta[:, None] * t3, p3], axis=1)
-        v = _newton(seg, q, v)
-    diff = _eval_rows(seg, v) - q
-    err = np.hypot(diff[..., 0], diff[..., 1]).max(axis=1)
-    turn = np.degrees(np.arccos(np.clip((t0 * t3).sum(axis=1), -1.0, 1.0)))
-    err = np.where(turn > MERGE_MAX_TURN_DEG, np.inf, err)
-    return seg, err
-
-
-def _handles(p0, t0, p3, t3, q, v) -> tuple[np.ndarray, np.ndarray]:
-    """Least-squares handle lengths of cubics with fixed ends and end tangents."""
-    mt = 1.0 - v
-    b0, b1, b2, b3 = mt**3, 3 * mt * mt * v, 3 * mt * v * v, v**3
-    base = (b0 + b1)[..., None] * p0[:, None] + (b2 + b3)[..., None] * p3[:, None]
-    r = q - base
-    a1 = b1[..., None] * t0[:, None]
-    a2 = -b2[..., None] * t3[:, None]
-    c11 = (a1 * a1).sum(axis=(1, 2))
-    c12 = (a1 * a2).sum(axis=(1, 2))
-    c22 = (a2 * a2).sum(axis=(1, 2))
-    x1 = (a1 * r).sum(axis=(1, 2))
-    x2 = (a2 * r).sum(axis=(1, 2))
-    det = c11 * c22 - c12 * c12
-    with np.errstate(divide="ignore", invalid="ignore"):
-        alpha = (x1 * c22 - x2 * c12) / det
-        beta = (c11 * x2 - c12 * x1) / det
-    return alpha, beta
 
 
 def _bern(t: np.ndarray) -> np.ndarray:
@@ -756,6 +855,9 @@ class RingReuse:
     extended_length: float
     """Length by which straight pieces were extended along themselves to corners."""
     total_length: float
+    seam_angle: float = 0.0
+    """Largest turn (degrees) of the tangent where a bridge meets a reused piece (0: G1).
+    Corners (extensions to where two ends' tangent lines meet) are not counted."""
 
     @property
     def reused_share(self) -> float:
@@ -801,15 +903,24 @@ def reuse_ring(
     cols, match, best_u = _contacts(pts, _ring_tangents(pts), candidates, tol)
     if match is None:
         return None
-    match = _fill_holes(match, MATCH_HOLE)
+    filled = _fill_holes(match, MATCH_HOLE)
+    best_u = _carry_u(match, filled, best_u)
+    match = filled
+    # A stretch also ends where its candidate position jumps (an open candidate's two ends
+    # meeting, or the ring passing a candidate's other part): vertex i does not continue i-1.
+    du = best_u - np.roll(best_u, 1, axis=0)
+    n_seg = np.array([len(candidates.chains[c]) for c, _ in cols], dtype=np.float64)
+    closed = np.array([candidates.closed[c] for c, _ in cols], dtype=bool)
+    du = np.where(closed[None], (du + n_seg / 2.0) % n_seg - n_seg / 2.0, du)
+    jump = np.abs(du) > MATCH_JUMP
 
     # 2. Greedy cover of the ring by contact stretches, from after a gap (or from the
     #    longest stretch when the ring touches candidates all round).
     order = (np.arange(m) + _cover_start(match)) % m
-    match, best_u, rp = match[order], best_u[order], pts[order]
+    match, best_u, rp, jump = match[order], best_u[order], pts[order], jump[order]
     arc = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(rp, axis=0).T))])
     perimeter = float(arc[-1] + np.hypot(*(rp[0] - rp[-1])))
-    stretches = _cover(match, arc, max(MIN_PIECE, MIN_PIECE_PER_WIDTH * w))
+    stretches = _cover(match, jump, arc, max(MIN_PIECE, MIN_PIECE_PER_WIDTH * w))
     if not stretches:
         return None
 
@@ -833,6 +944,7 @@ def reuse_ring(
     #    Fills may move piece ends (joins, in-line extensions), so assemble afterwards.
     fills = []
     bridges = corners = 0
+    seam = 0.0
     k = len(pieces)
     if k == 1 and pieces[0].segs is not None and _is_closed(pieces[0].segs):
         fills.append(np.zeros((0, 4, 2)))
@@ -843,6 +955,8 @@ def reuse_ring(
             fills.append(fill)
             bridges += nb
             corners += nc
+            if len(fill) and not nc:  # a bridge: how far from G1 its two ends are
+                seam = max(seam, _seam(p.segs[-1:], fill[:1]), _seam(fill[-1:], q.segs[:1]))
     segs_all: list[np.ndarray] = []
     flags: list[np.ndarray] = []
     for p, fill in zip(pieces, fills):
@@ -850,6 +964,7 @@ def reuse_ring(
         flags += [np.ones(len(p.segs), bool), np.zeros(len(fill), bool)]
     curves, reused = _clean(np.concatenate(segs_all), np.concatenate(flags))
     lengths = _lengths(curves)
+
     extended = float(sum(p.extended for p in pieces))
     return RingReuse(
         curves=curves,
@@ -860,6 +975,7 @@ def reuse_ring(
         reused_length=float(lengths[reused].sum()) - extended,
         extended_length=extended,
         total_length=float(lengths.sum()),
+        seam_angle=seam,
     )
 
 
@@ -879,16 +995,11 @@ def _contacts(
     """Columns ``(candidate, forward)``, the contact matrix ``(M, C)`` bool and, per vertex
     and column, the chain position of the vertex's foot estimated from its nearest sample
     (``(M, C)``). Distances are measured to the samples' tangent lines."""
-    s = len(cand.sample_xy)
-    if s == 0:
+    if len(cand.sample_xy) == 0:
         return [], None, None
-    k = min(MATCH_NEIGHBOURS, s)
-    _, idx = cand.tree.query(pts, k=k, distance_upper_bound=tol + SAMPLE_SPACING)
-    idx = idx.reshape(len(pts), -1)
-    vi, kj = np.nonzero(idx < s)
+    vi, si = cand.near(pts, tol + SAMPLE_SPACING)
     if len(vi) == 0:
         return [], None, None
-    si = idx[vi, kj]
     tg = cand.sample_tangent[si]
     rel = pts[vi] - cand.sample_xy[si]
     along = (rel * tg).sum(axis=1)
@@ -897,15 +1008,15 @@ def _contacts(
     ok = (perp <= tol) & (np.abs(along) <= SAMPLE_SPACING) & (np.abs(dots) >= math.cos(math.radians(MATCH_ANGLE_DEG)))
     if not ok.any():
         return [], None, None
-    vi, kj, si, along, dots = vi[ok], kj[ok], si[ok], along[ok], dots[ok]
+    vi, si, along, dots, perp = vi[ok], si[ok], along[ok], dots[ok], perp[ok]
     keys, col = np.unique(cand.sample_chain[si] * 2 + (dots < 0), return_inverse=True)
     cols = [(int(kk // 2), not bool(kk % 2)) for kk in keys]
     match = np.zeros((len(pts), len(keys)), dtype=bool)
     match[vi, col] = True
     best_u = np.zeros((len(pts), len(keys)))
     u = cand.sample_u[si] + along / cand.sample_speed[si]
-    # Neighbours come nearest first: write the farthest first, so the nearest stays.
-    order = np.argsort(-kj, kind="stable")
+    # Write the farthest first, so that the nearest sample's position stays.
+    order = np.argsort(-(np.hypot(along, perp)), kind="stable")
     best_u[vi[order], col[order]] = u[order]
     return cols, match, best_u
 
@@ -921,6 +1032,18 @@ def _fill_holes(match: np.ndarray, hole: int) -> np.ndarray:
         left = np.where(np.roll(match, sft, axis=0), sft, left)
         right = np.where(np.roll(match, -sft, axis=0), sft, right)
     return match | (left + right <= hole + 1)
+
+
+def _carry_u(before: np.ndarray, after: np.ndarray, best_u: np.ndarray) -> np.ndarray:
+    """Positions for vertices that hole filling added: the last contact's before them."""
+    added = after & ~before
+    if not added.any():
+        return best_u
+    m = len(before)
+    idx = np.where(np.vstack([before, before]), np.arange(2 * m)[:, None], -1)
+    last = np.maximum.accumulate(idx, axis=0)[m:] % m  # latest contact at or before i (cyclic)
+    cols = np.broadcast_to(np.arange(before.shape[1]), before.shape)
+    return np.where(added, best_u[last, cols], best_u)
 
 
 def _cover_start(match: np.ndarray) -> int:
@@ -944,12 +1067,18 @@ def _cover_start(match: np.ndarray) -> int:
     return best
 
 
-def _cover(match: np.ndarray, arc: np.ndarray, min_piece: float) -> list[tuple[int, int, int]]:
+def _cover(match: np.ndarray, jump: np.ndarray, arc: np.ndarray, min_piece: float) -> list[tuple[int, int, int]]:
     """Greedy cover of the (rotated, linear) ring by contact stretches ``(col, i0, i1)``:
-    from each uncovered contact, the column that stays in contact longest."""
+    from each uncovered contact, the column that stays in contact longest (a stretch stops
+    before a miss, or before a vertex whose position ``jump`` s from its predecessor's)."""
     m = len(match)
-    idx = np.where(~match, np.arange(m)[:, None], m)
-    next_miss = np.minimum.accumulate(idx[::-1], axis=0)[::-1]  # first miss at or after i
+    stop = ~match
+    stop[1:] |= jump[1:]
+    idx = np.where(stop, np.arange(m)[:, None], m)
+    idx[0] = np.where(~match[0], 0, m)  # the first vertex only stops by a miss
+    after = np.minimum.accumulate(idx[::-1], axis=0)[::-1]  # first stop at or after i
+    next_miss = np.vstack([after[1:], np.full((1, match.shape[1]), m)])  # first stop after i
+    next_miss = np.where(match, next_miss, np.arange(m)[:, None])
     anyc = match.any(axis=1)
     out: list[tuple[int, int, int]] = []
     pos = int(np.argmax(anyc)) if anyc.any() else m
@@ -1103,6 +1232,20 @@ def _try_continue(p: _Piece, q: _Piece, cand: Candidates, rp, arc, perimeter, w)
     if p is q:  # one stretch all round a closed candidate
         if not closed:
             return None
+    else:
+        # Overlapping stretches (the next one starts behind this one's end): their union.
+        n = len(chain)
+        adv = (q.u0 - p.u1) if p.forward else (p.u1 - q.u0)
+        if closed:
+            adv = (adv + n / 2.0) % n - n / 2.0
+        if adv < 0:
+            back = _span(chain, closed, q.u0, p.u1, p.forward)
+            if back is None or float(_lengths(back).sum()) > w + ring_way:
+                return None
+            segs = _span(chain, closed, p.u0, q.u1, p.forward)
+            if segs is None:
+                return None
+            return _Piece(p.chain, p.forward, p.i0, q.i1, p.u0, q.u1, segs, p.extended + q.extended)
     way = _span(chain, closed, p.u1, q.u0, p.forward)
     if way is not None:
         if float(_lengths(way).sum()) > CONTINUE_FACTOR * ring_way + w:
@@ -1130,10 +1273,19 @@ def _fill_gap(p: _Piece, q: _Piece, gap: np.ndarray, w: float, coverage: np.ndar
     a, ta = _end(p.segs, True)
     b, tb = _end(q.segs, False)
     empty = np.zeros((0, 4, 2))
+    if np.dot(b - a, ta) < 0 and np.hypot(*(b - a)) < w and _turn(ta, tb) < CORNER_MIN_TURN_DEG:
+        # The next stretch starts behind this one's end (two candidates side by side, say):
+        # cut this one back to where the next begins.
+        a, ta = _trim_back(p, b)
+        if np.hypot(*(b - a)) <= OVERLAP_JOIN:
+            _move_end(p, q, 0.5 * (a + b))
+            return empty, 0, 0
     if np.hypot(*(b - a)) <= JOIN_DISTANCE:
         _move_end(p, q, 0.5 * (a + b))
         return empty, 0, int(_turn(ta, tb) >= CORNER_MIN_TURN_DEG)
     x = _corner(a, ta, b, tb, gap, w, coverage)
+    if x is not None and _meet(p, q, x, w):
+        return empty, 0, 1
     if x is not None:
         segs = []
         if not _extend_line(p, x, last=True):
@@ -1142,9 +1294,9 @@ def _fill_gap(p: _Piece, q: _Piece, gap: np.ndarray, w: float, coverage: np.ndar
             else:
                 _move_end(p, None, x)
         if not _extend_line(q, x, last=False):
-            if np.hypot(*(b - x)) > MIN_SEGMENT:
+            if np.hypot(*(b - x)) > MIN_SEGMENT and np.dot(b - x, tb) > 0:
                 segs.append(bz.line_cubic(x, b))
-            else:
+            else:  # at (or a hair past) the next stretch's start: move that start
                 _move_end(None, q, x)
         if segs:
             segs[0][0] = p.segs[-1, 3]
@@ -1156,6 +1308,23 @@ def _fill_gap(p: _Piece, q: _Piece, gap: np.ndarray, w: float, coverage: np.ndar
     bridge[0, 0] = p.segs[-1, 3]
     bridge[-1, 3] = q.segs[0, 0]
     return bridge, len(bridge), 0
+
+
+def _trim_back(p: _Piece, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Cut ``p``'s last cubic back to the point nearest ``b`` (if that is inside it and
+    leaves more than :data:`MIN_SEGMENT`); returns ``p``'s new end point and tangent."""
+    seg = p.segs[-1]
+    t = np.linspace(0.0, 1.0, 65)
+    pts = _eval(seg[None], t)[0]
+    k = int(np.argmin(np.hypot(*(pts - b).T)))
+    if 0 < k < len(t) - 1 and float(_lengths(_sub(seg, 0.0, t[k])[None])[0]) > MIN_SEGMENT:
+        p.segs[-1] = _sub(seg, 0.0, float(t[k]))
+    return _end(p.segs, True)
+
+
+def _seam(first: np.ndarray, second: np.ndarray) -> float:
+    """Turn (degrees) of the tangent from the end of ``first[-1]`` to the start of ``second[0]``."""
+    return _turn(_end_tangents(first[-1:], at_end=True)[0], _end_tangents(second[:1], at_end=False)[0])
 
 
 def _turn(ta: np.ndarray, tb: np.ndarray) -> float:
@@ -1190,6 +1359,77 @@ def _corner(a, ta, b, tb, gap, w, coverage) -> np.ndarray | None:
     if ink >= CORNER_INK and dev <= rounding + MATCH_TOLERANCE + MATCH_TOLERANCE_PER_WIDTH * w:
         return x
     return None
+
+
+def _meet(p: _Piece, q: _Piece, x: np.ndarray, w: float) -> bool:
+    """Continue the last cubic of ``p`` and the first of ``q`` along themselves (the same
+    polynomials, extrapolated or trimmed) to where they cross, near the tangent lines'
+    corner ``x``; cut both there (no new curve). ``False`` (nothing changed) when they do
+    not cross within :data:`MEET_REACH` stroke widths of ``x``."""
+    c1, c2 = p.segs[-1], q.segs[0]
+    a = _cubic_coeffs(c1)
+    b = _cubic_coeffs(c2)
+    n1 = 3.0 * math.hypot(*(c1[3] - c1[2]))
+    n2 = 3.0 * math.hypot(*(c2[1] - c2[0]))
+    if n1 < 1e-9 or n2 < 1e-9:
+        return False
+    s_ = 1.0 + math.hypot(*(x - c1[3])) / n1
+    t_ = -math.hypot(*(x - c2[0])) / n2
+    for _ in range(MEET_NEWTON_STEPS):
+        (px, py), (dpx, dpy) = _poly_eval(a, s_)
+        (qx, qy), (dqx, dqy) = _poly_eval(b, t_)
+        fx, fy = px - qx, py - qy
+        det = dpx * (-dqy) - dpy * (-dqx)
+        if abs(det) < 1e-12:
+            return False
+        ds = (fx * (-dqy) - fy * (-dqx)) / det
+        dt = (dpx * fy - dpy * fx) / det
+        s_, t_ = s_ - ds, t_ - dt
+        if not (math.isfinite(s_) and math.isfinite(t_)) or abs(s_) > 4.0 or abs(t_) > 4.0:
+            return False
+        if abs(ds) < 1e-13 and abs(dt) < 1e-13:
+            break
+    (px, py), _ = _poly_eval(a, s_)
+    (qx, qy), _ = _poly_eval(b, t_)
+    if math.hypot(px - qx, py - qy) > 1e-6:
+        return False
+    if not (0.0 < s_ < 1.0 + MEET_MAX_PARAM and -MEET_MAX_PARAM < t_ < 1.0):
+        return False
+    if math.hypot(px - x[0], py - x[1]) > MEET_REACH * w + MATCH_TOLERANCE:
+        return False
+    new1 = _sub(c1, 0.0, s_)
+    new2 = _sub(c2, t_, 1.0)
+    if min(math.hypot(*(new1[3] - new1[0])), math.hypot(*(new2[3] - new2[0]))) <= MIN_SEGMENT:
+        return False
+    if s_ > 1.0:
+        p.extended += float(_lengths(_sub(c1, 1.0, s_)[None])[0])
+    if t_ < 0.0:
+        q.extended += float(_lengths(_sub(c2, t_, 0.0)[None])[0])
+    new2[0] = new1[3]
+    p.segs[-1] = new1
+    q.segs[0] = new2
+    return True
+
+
+def _cubic_coeffs(c: np.ndarray) -> tuple[tuple[float, float], ...]:
+    """Power-basis coefficients ``(k0, k1, k2, k3)`` of a cubic ``(4, 2)``: B(t) = sum k_i t^i."""
+    p0, p1, p2, p3 = (tuple(map(float, c[i])) for i in range(4))
+    return tuple(
+        tuple(v) for v in zip(
+            *[
+                (p0[d], 3 * (p1[d] - p0[d]), 3 * (p2[d] - 2 * p1[d] + p0[d]), p3[d] - 3 * p2[d] + 3 * p1[d] - p0[d])
+                for d in range(2)
+            ]
+        )
+    )
+
+
+def _poly_eval(k, t: float) -> tuple[tuple[float, float], tuple[float, float]]:
+    """Point and derivative of a cubic in power form (see :func:`_cubic_coeffs`) at ``t``."""
+    (k0x, k0y), (k1x, k1y), (k2x, k2y), (k3x, k3y) = k
+    pt = (k0x + t * (k1x + t * (k2x + t * k3x)), k0y + t * (k1y + t * (k2y + t * k3y)))
+    dv = (k1x + t * (2 * k2x + 3 * t * k3x), k1y + t * (2 * k2y + 3 * t * k3y))
+    return pt, dv
 
 
 def _extend_line(p: _Piece, x: np.ndarray, *, last: bool) -> bool:
@@ -1245,7 +1485,7 @@ def _bridge(a, ta, b, tb, gap, w) -> np.ndarray:
 
 
 def _bridge_rec(a, ta, b, tb, gap, tol, depth) -> list[np.ndarray]:
-    single = bz.bridge(a, ta, b, tb)
+    single = _bridge_cubic(a, ta, b, tb, gap)
     if len(gap) <= 2 or depth == 0:
         return [single]
     dist = _curve_distance(single[None], gap)
@@ -1261,6 +1501,32 @@ def _bridge_rec(a, ta, b, tb, gap, tol, depth) -> list[np.ndarray]:
         return [single]
     t = t / n
     return _bridge_rec(a, ta, m, t, gap[:j], tol, depth - 1) + _bridge_rec(m, t, b, tb, gap[j + 1 :], tol, depth - 1)
+
+
+def _bridge_cubic(a, ta, b, tb, gap) -> np.ndarray:
+    """The G1 cubic from ``a`` along ``ta`` to ``b`` along ``tb`` closest (least squares,
+    chord-length parameters, one Newton round) to the points ``gap``; the circular-arc
+    handles of :func:`semlayer.geometry.bezier.bridge` when there are too few points or
+    the fit is not sensible (a handle not pointing forward, or longer than the chord
+    twice)."""
+    guess = bz.bridge(a, ta, b, tb)
+    if len(gap) < 3:
+        return guess
+    pts = np.vstack([a, gap, b])
+    d = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(pts, axis=0).T))])
+    if d[-1] <= 1e-9:
+        return guess
+    q, v = pts[None, 1:-1], (d[1:-1] / d[-1])[None]
+    chord = float(np.hypot(*(b - a)))
+    seg = guess[None]
+    for _ in range(2):
+        alpha, beta = _handles(a[None], ta[None], b[None], tb[None], q, v)
+        al, be = float(alpha[0]), float(beta[0])
+        if not (math.isfinite(al) and math.isfinite(be) and 0 < al < 2 * chord and 0 < be < 2 * chord):
+            return guess
+        seg = np.stack([a, a + al * ta, b - be * tb, b])[None]
+        v = _newton(seg, q, v)
+    return seg[0]
 
 
 def _curve_distance(curves: np.ndarray, pts: np.ndarray) -> np.ndarray:

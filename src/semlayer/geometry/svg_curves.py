@@ -130,7 +130,10 @@ def read_curves(svg_bytes: bytes, view_box: tuple[float, float, float, float] | 
         stroke_w = _stroke_width(elem)
         if not fill and stroke_w == 0.0:
             continue
-        subpaths = _subpaths(se.Path(elem), origin, ZERO_SEGMENT * size)
+        path = se.Path(elem)
+        if not path.transform.is_identity():
+            path.reify()  # the shape's own transform into its segments (iteration ignores it)
+        subpaths = _subpaths(path, origin, ZERO_SEGMENT * size)
         for curves, lines, closed in subpaths:
             if stroke_w > 0.0:
                 chains.append(CurveChain(curves.copy(), closed, "stroke", stroke_w, lines.copy(), element))
@@ -283,6 +286,7 @@ def _subpaths(path, origin: np.ndarray, eps: float) -> list[tuple[np.ndarray, np
         rows.append((float(p0.x), float(p0.y), float(p1.x), float(p1.y), float(p2.x), float(p2.y), float(p3.x), float(p3.y)))
         lines.append(False)
 
+
     for seg in path:
         if isinstance(seg, se.Move):
             flush(False)
@@ -301,12 +305,49 @@ def _subpaths(path, origin: np.ndarray, eps: float) -> list[tuple[np.ndarray, np
         elif isinstance(seg, se.CubicBezier):
             cubic(seg.start, seg.control1, seg.control2, seg.end)
         elif isinstance(seg, se.Arc):
-            pieces = max(1, int(math.ceil(abs(float(seg.sweep)) / ARC_PIECE_SWEEP - 1e-9)))
-            for cub in seg.as_cubic_curves(pieces):
-                cubic(cub.start, cub.control1, cub.control2, cub.end)
+            for row in _arc_rows(seg):
+                rows.append(row)
+                lines.append(False)
         else:  # pragma: no cover - svgelements has no other segment types
             raise ValueError(f"unsupported path segment {type(seg).__name__}")
     flush(False)
+    return out
+
+
+def _arc_rows(arc) -> list[tuple[float, ...]]:
+    """An svgelements elliptical arc as cubics, one per :data:`ARC_PIECE_SWEEP` of sweep at
+    most, with the classic ``4/3 tan(angle/4)`` handles (a quarter circle within 2.7e-4 of
+    its radius); the arc's own end points are kept exactly."""
+    x0, y0, x1, y1 = float(arc.start.x), float(arc.start.y), float(arc.end.x), float(arc.end.y)
+    rx, ry = abs(float(arc.rx)), abs(float(arc.ry))
+    sweep = float(arc.sweep)
+    if rx <= 0 or ry <= 0 or not math.isfinite(sweep) or sweep == 0.0:
+        dx, dy = (x1 - x0) / 3.0, (y1 - y0) / 3.0
+        return [(x0, y0, x0 + dx, y0 + dy, x1 - dx, y1 - dy, x1, y1)]
+    pieces = max(1, int(math.ceil(abs(sweep) / ARC_PIECE_SWEEP - 1e-9)))
+    step = sweep / pieces
+    k = 4.0 / 3.0 * math.tan(step / 4.0)
+    phi = float(arc.get_rotation())
+    cphi, sphi = math.cos(phi), math.sin(phi)
+    cx, cy = float(arc.center.x), float(arc.center.y)
+    t = float(arc.get_start_t())
+
+    def point(a: float) -> tuple[float, float]:
+        ex, ey = rx * math.cos(a), ry * math.sin(a)
+        return cx + cphi * ex - sphi * ey, cy + sphi * ex + cphi * ey
+
+    def deriv(a: float) -> tuple[float, float]:
+        ex, ey = -rx * math.sin(a), ry * math.cos(a)
+        return cphi * ex - sphi * ey, sphi * ex + cphi * ey
+
+    out = []
+    px, py = x0, y0
+    for i in range(pieces):
+        a0, a1 = t + i * step, t + (i + 1) * step
+        qx, qy = (x1, y1) if i == pieces - 1 else point(a1)
+        d0, d1 = deriv(a0), deriv(a1)
+        out.append((px, py, px + k * d0[0], py + k * d0[1], qx - k * d1[0], qy - k * d1[1], qx, qy))
+        px, py = qx, qy
     return out
 
 

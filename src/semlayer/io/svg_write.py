@@ -36,21 +36,23 @@ def path_data(path: VectorPath, decimals: int) -> str:
     """SVG path data of cubic subpaths, dropping segments that round to zero length."""
     parts: list[str] = []
     for sub in path.subpaths:
-        sub = np.round(np.asarray(sub, dtype=np.float64), decimals)
-        if len(sub) == 0:
+        raw = np.asarray(sub, dtype=np.float64)
+        if len(raw) == 0:
             continue
-        keep = [seg for seg in sub if np.abs(seg - seg[0]).max() > 0]
+        lines = [_is_line(seg) for seg in raw]  # decided before rounding moves the handles
+        rounded = np.round(raw, decimals)
+        keep = [(seg, line) for seg, line in zip(rounded, lines) if np.abs(seg - seg[0]).max() > 0]
         if not keep:
             continue
         f = lambda p: f"{_fmt(p[0], decimals)} {_fmt(p[1], decimals)}"  # noqa: E731
-        cmds = [f"M{f(keep[0][0])}"]
-        for seg in keep:
-            if _is_line(seg):
+        cmds = [f"M{f(keep[0][0][0])}"]
+        for seg, line in keep:
+            if line:
                 cmds.append(f"L{f(seg[3])}")
             else:
                 cmds.append(f"C{f(seg[1])} {f(seg[2])} {f(seg[3])}")
         if path.closed:
-            if np.allclose(keep[-1][3], keep[0][0]) and cmds[-1].startswith("L"):
+            if np.allclose(keep[-1][0][3], keep[0][0][0]) and cmds[-1].startswith("L"):
                 cmds.pop()
             cmds.append("Z")
         parts.append("".join(cmds))
@@ -60,7 +62,8 @@ def path_data(path: VectorPath, decimals: int) -> str:
 def _is_line(seg: np.ndarray) -> bool:
     """A cubic whose control points lie on its chord, at a third and two thirds."""
     p0, p1, p2, p3 = seg
-    return bool(np.allclose(p1, p0 + (p3 - p0) / 3, atol=1e-9) and np.allclose(p2, p0 + 2 * (p3 - p0) / 3, atol=1e-9))
+    tol = 1e-6 * max(1.0, float(np.abs(seg).max()))
+    return bool(np.allclose(p1, p0 + (p3 - p0) / 3, atol=tol) and np.allclose(p2, p0 + 2 * (p3 - p0) / 3, atol=tol))
 
 
 def layered_svg(icon: LayeredIcon, *, decimals: int | None = None) -> str:

@@ -1,0 +1,253 @@
+"""The ``reuse`` vectorizer end to end: a circle behind a square, flattened and stroked."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from semlayer import registry
+from semlayer.backends.reuse import ReuseVectorizer
+from semlayer.config import PipelineConfig
+from semlayer.geometry import bezier as bz
+from semlayer.geometry.curve_reuse import _end_tangents, _is_line
+from semlayer.geometry.svg_curves import read_curves
+from semlayer.pipeline import decompose
+from semlayer.stages.rasterize import make_canvas, render_svg
+from semlayer.types import AmodalPart
+
+STROKE = 6.0
+CIRCLE = (200.0, 256.0, 110.0)
+SQUARE = (290.0, 130.0, 450.0, 380.0)
+REUSE = PipelineConfig().with_backends(vectorize="reuse")
+
+
+def _pp_circle(cx: float, cy: float, r: float):
+    import pathops
+
+    k = 4.0 / 3.0 * (math.sqrt(2.0) - 1.0) * r
+    p = pathops.Path()
+    p.moveTo(cx + r, cy)
+    p.cubicTo(cx + r, cy + k, cx + k, cy + r, cx, cy + r)
+    p.cubicTo(cx - k, cy + r, cx - r, cy + k, cx - r, cy)
+    p.cubicTo(cx - r, cy - k, cx - k, cy - r, cx, cy - r)
+    p.cubicTo(cx + k, cy - r, cx + r, cy - k, cx + r, cy)
+    p.close()
+    return p
+
+
+def _pp_rect(x0: float, y0: float, x1: float, y1: float):
+    import pathops
+
+    p = pathops.Path()
+    p.moveTo(x0, y0)
+    for x, y in ((x1, y0), (x1, y1), (x0, y1)):
+        p.lineTo(x, y)
+    p.close()
+    return p
+
+
+def _path_data(path) -> str:
+    """SVG path data of a pathops path (TrueType-style quadratic runs split at midpoints)."""
+    out = []
+    for verb, pts in path.segments:
+        if verb == "moveTo":
+            out.append("M%r %r" % pts[0])
+        elif verb == "lineTo":
+            out.append("L%r %r" % pts[0])
+        elif verb == "curveTo":
+            out.append("C" + " ".join("%r %r" % p for p in pts))
+        elif verb == "qCurveTo":
+            offs, end = pts[:-1], pts[-1]
+            for i, c in enumerate(offs):
+                nxt = end if i == len(offs) - 1 else ((c[0] + offs[i + 1][0]) / 2, (c[1] + offs[i + 1][1]) / 2)
+                out.append("Q%r %r %r %r" % (c + nxt))
+        elif verb == "closePath":
+            out.append("Z")
+    return "".join(out)
+
+
+def flattened_svg(paths, width: float = STROKE) -> bytes:
+    """The visible ink of white-filled, round-stroked paths (bottom to top) as one black
+    compound path (exact booleans with skia-pathops)."""
+    import pathops
+
+    ink, covered = pathops.Path(), pathops.Path()
+    for path in reversed(paths):
+        ring = pathops.Path(path)
+        ring.stroke(width, pathops.LineCap.ROUND_CAP, pathops.LineJoin.ROUND_JOIN, 4.0)
+        ring.convertConicsToQuads(0.01)
+        ring.simplify()
+        fill = pathops.Path(path)
+        fill.simplify()
+        ink = pathops.op(ink, pathops.op(ring, covered, pathops.PathOp.DIFFERENCE), pathops.PathOp.UNION)
+        covered = pathops.op(covered, pathops.op(fill, ring, pathops.PathOp.UNION), pathops.PathOp.UNION)
+    return (
+        '<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 512 512">'
+        f'<path fill="#000" d="{_path_data(ink)}"/></svg>'
+    ).encode()
+
+
+def stroked_svg(square=(250.0, 130.0, 450.0, 380.0)) -> bytes:
+    cx, cy, r = CIRCLE
+    x0, y0, x1, y1 = square
+    return (
+        '<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 512 512">'
+        f'<g fill="#fff" stroke="#000" stroke-width="{STROKE:g}" stroke-linejoin="round" stroke-linecap="round">'
+        f'<circle cx="{cx:g}" cy="{cy:g}" r="{r:g}"/>'
+        f'<rect x="{x0:g}" y="{y0:g}" width="{x1 - x0:g}" height="{y1 - y0:g}"/></g></svg>'
+    ).encode()
+
+
+def dark(svg: bytes | str) -> np.ndarray:
+    data = svg.encode() if isinstance(svg, str) else svg
+    return render_svg(data, make_canvas((0.0, 0.0, 512.0, 512.0), 512)) >= 0.5
+
+
+def iou(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.count_nonzero(a & b) / np.count_nonzero(a | b))
+
+
+def tangent_breaks(chain: np.ndarray, reused: np.ndarray) -> list[float]:
+    """Angles (degrees) where a run of new cubics meets a reused one."""
+    out = []
+    n = len(chain)
+    for i in range(n):
+        j = (i + 1) % n
+        if reused[i] != reused[j]:
+            t_out = _end_tangents(chain[i : i + 1], at_end=True)[0]
+            t_in = _end_tangents(chain[j : j + 1], at_end=False)[0]
+            out.append(math.degrees(math.acos(float(np.clip(np.dot(t_out, t_in), -1.0, 1.0)))))
+    return out
+
+
+@pytest.fixture(scope="module")
+def flat_icon():
+    svg = flattened_svg([_pp_circle(*CIRCLE), _pp_rect(*SQUARE)])
+    return svg, decompose(svg, config=REUSE)
+
+
+def test_flattened_input_reuses_the_stroke_sides(flat_icon):
+    svg, icon = flat_icon
+    assert len(icon.layers) == 2
+    bottom, top = icon.layers
+    cx, cy, r = CIRCLE
+    # Both outlines are mostly input curves; the circle's hidden span is bridged.
+    for layer in icon.layers:
+        assert layer.path.stats["backend"] == "reuse"
+        assert layer.path.stats["reused_share"] > 0.7
+    assert top.path.stats["bridges"] == 0 and top.path.node_count == 4
+    assert bottom.path.stats["bridges"] >= 1
+    # The square: the input's straight stroke sides moved by half the stroke width, i.e.
+    # the square's own corners (to the measured width).
+    half = icon.drawing.stroke_width / 2.0
+    corners = top.path.subpaths[0][:, 0]
+    want = np.array([[SQUARE[0], SQUARE[1]], [SQUARE[2], SQUARE[1]], [SQUARE[2], SQUARE[3]], [SQUARE[0], SQUARE[3]]])
+    d = np.abs(corners[:, None, :] - want[None]).max(axis=2).min(axis=1)
+    assert d.max() < abs(half - STROKE / 2.0) + 1e-9
+    # Every straight reused segment is an input line translated by half the width.
+    lines = [c for ch in read_curves(svg) for c, ln in zip(ch.curves, ch.lines) if ln]
+    for seg in top.path.subpaths[0]:
+        assert _is_line(seg)
+        n = np.array([-(seg[3] - seg[0])[1], (seg[3] - seg[0])[0]]) / np.hypot(*(seg[3] - seg[0]))
+        back = [seg[[0, 3]] + s * half * n for s in (-1.0, 1.0)]
+        assert any(
+            float(bz.point_distance(ln_seg, b).max()) < 1e-9 or _on_line(ln_seg, b) for ln_seg in lines for b in back
+        )
+    # The circle's kept arcs follow the true centre line (input quadratics, merged).
+    chain = bottom.path.subpaths[0]
+    reused = _reused_mask(icon, bottom)
+    pts = bz.evaluate(chain[reused], np.linspace(0, 1, 9)).reshape(-1, 2)
+    assert np.abs(np.hypot(pts[:, 0] - cx, pts[:, 1] - cy) - r).max() < 0.35
+    # Bridges leave and join the kept curves with the same tangent (G1).
+    assert max(tangent_breaks(chain, reused)) < 2.0
+
+
+def _on_line(seg: np.ndarray, pts: np.ndarray) -> bool:
+    """Points on the infinite line of a straight segment (to 1e-9)."""
+    a, b = seg[0], seg[3]
+    d = (b - a) / np.hypot(*(b - a))
+    rel = pts - a
+    return bool(np.abs(rel[:, 0] * d[1] - rel[:, 1] * d[0]).max() < 1e-9)
+
+
+def _reused_mask(icon, layer) -> np.ndarray:
+    """Which segments of a layer's (only) subpath came from input curves, recomputed."""
+    from semlayer.geometry.curve_reuse import reuse_ring
+
+    v = ReuseVectorizer()
+    cand = v._candidates(icon.drawing)
+    res = reuse_ring(layer.part.outline[0], cand, stroke_width=icon.drawing.stroke_width, coverage=icon.drawing.coverage)
+    assert len(res.curves) == len(layer.path.subpaths[0])
+    return res.reused
+
+
+def test_flattened_output_redraws_the_input_and_reports(flat_icon):
+    svg, icon = flat_icon
+    assert iou(dark(icon.to_svg()), dark(svg)) > 0.98
+    parts = icon.to_report()["parts"]
+    assert all({"reused_share", "bridges", "nodes"} <= set(p) for p in parts)
+    for seg in np.concatenate([s for layer in icon.layers for s in layer.path.subpaths]):
+        assert np.hypot(*np.diff(seg, axis=0).T).sum() > 1e-6  # no zero-length segments
+
+
+def test_stroked_input_reuses_the_centre_lines_exactly():
+    svg = stroked_svg()
+    icon = decompose(svg, config=REUSE)
+    circle, square = read_curves(svg)
+    assert [layer.path.node_count for layer in icon.layers] == [4, 4]
+    for layer in icon.layers:
+        assert layer.path.stats["reused_share"] == pytest.approx(1.0)
+        assert layer.path.stats["bridges"] == 0
+    # The circle's hidden part is in the input (under the square's white face): the whole
+    # input circle comes back uncut, equal up to the pixel round trip (1e-9).
+    assert icon.layers[0].part.method == "ellipse"
+    np.testing.assert_allclose(icon.layers[0].path.subpaths[0], circle.curves, atol=1e-9)
+    got_square = icon.layers[1].path.subpaths[0]
+    assert all(_is_line(s) for s in got_square)
+    np.testing.assert_allclose(np.sort(got_square[:, 0], axis=0), np.sort(square.curves[:, 0], axis=0), atol=1e-9)
+    assert iou(dark(icon.to_svg()), dark(svg)) > 0.99
+
+
+def test_open_strokes_of_stroked_input_are_the_input_paths():
+    svg = (
+        b'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 24 24" fill="none" stroke="#000" '
+        b'stroke-width="2" stroke-linecap="round" stroke-linejoin="round">'
+        b'<rect x="3" y="3" width="12" height="12" rx="2"/><path d="M17 21 L21 13"/>'
+        b'<path d="M12 18 Q 15 24 19 19"/></svg>'
+    )
+    icon = decompose(svg, config=REUSE)
+    (open_layer,) = [layer for layer in icon.layers if layer.part.kind == "open"]
+    assert open_layer.path.stats["backend"] == "reuse" and not open_layer.path.closed
+    rect, line, quad = read_curves(svg)
+    got = sorted(open_layer.path.subpaths, key=len)
+    assert len(got) == 2
+    for sub, want in zip(got, (line, quad)):
+        np.testing.assert_allclose(sub, want.curves, atol=1e-9)
+
+
+def test_bitmap_input_falls_back_to_the_fit_vectorizer():
+    import io
+
+    from PIL import Image
+
+    img = (255 - 255 * dark(stroked_svg()).astype(np.uint8)).astype(np.uint8)
+    buf = io.BytesIO()
+    Image.fromarray(img).save(buf, format="PNG")
+    icon = decompose(buf.getvalue(), config=REUSE)
+    for layer in icon.layers:
+        assert layer.path.stats["backend"] == "reuse (fit fallback)"
+        assert layer.path.stats["reused_share"] == 0.0 and layer.path.stats["bridges"] == 0
+        assert layer.path.node_count > 0
+
+
+def test_parts_without_outline_fall_back_and_options_are_checked(flat_icon):
+    _, icon = flat_icon
+    part = icon.layers[0].part
+    bare = AmodalPart(id=part.id, visible=part.visible, amodal=part.amodal, kind="closed", shape=part.shape)
+    path = ReuseVectorizer().vectorize(icon.drawing, bare)
+    assert path.stats["backend"] == "reuse (fit fallback)" and path.node_count > 0
+    assert type(registry.create("vectorize", "reuse")).__name__ == "ReuseVectorizer"
+    with pytest.raises(ValueError, match="unknown ReuseVectorizer options"):
+        ReuseVectorizer(colour="red")

@@ -1,0 +1,201 @@
+"""Curve reuse on tiny shapes built in code: offsets, merges, and ring surgery."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from semlayer.geometry import bezier as bz
+from semlayer.geometry import curve_reuse as cr
+from semlayer.geometry.svg_curves import CurveChain
+
+K = 4.0 / 3.0 * (math.sqrt(2.0) - 1.0)
+
+
+def circle_chain(cx: float, cy: float, r: float) -> np.ndarray:
+    """Four quarter-circle cubics, clockwise on a y-down screen (x right, then down)."""
+    q = np.array([[1.0, 0.0], [1.0, K], [K, 1.0], [0.0, 1.0]])
+    rot = lambda p, k: np.stack([-p[:, 1], p[:, 0]], axis=1) if k % 2 else p  # noqa: E731
+    quarters = [q]
+    for _ in range(3):
+        quarters.append(rot(quarters[-1], 1))
+    chain = np.stack(quarters) * r + np.array([cx, cy])
+    chain[1:, 0] = chain[:-1, 3]
+    chain[-1, 3] = chain[0, 0]
+    return chain
+
+
+def square_chain(x0: float, y0: float, x1: float, y1: float) -> np.ndarray:
+    corners = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]], dtype=np.float64)
+    return np.stack([bz.line_cubic(corners[i], corners[(i + 1) % 4]) for i in range(4)])
+
+
+def stroke(chain: np.ndarray, width: float = 6.0, closed: bool = True) -> CurveChain:
+    lines = np.array([cr._is_line(s) for s in chain])
+    return CurveChain(chain, closed, "stroke", width, lines, 0)
+
+
+def polyline(chain: np.ndarray, spacing: float = 1.0) -> np.ndarray:
+    """Points about ``spacing`` apart along a closed chain (each once)."""
+    n = max(8, int(cr._lengths(chain).sum() / spacing))
+    t = np.linspace(0.0, len(chain), n, endpoint=False)
+    k = np.minimum(t.astype(int), len(chain) - 1)
+    return cr._point_rows(chain[k], t - k)
+
+
+def g1_errors(res: cr.RingReuse) -> list[float]:
+    """Tangent angles (degrees) at both ends of every run of new (bridge) cubics."""
+    c, reused = res.curves, res.reused
+    n = len(c)
+    out = []
+    for i in range(n):
+        j = (i + 1) % n
+        if reused[i] != reused[j]:  # a reused piece meets a bridge here
+            t_out = cr._end_tangents(c[i : i + 1], at_end=True)[0]
+            t_in = cr._end_tangents(c[j : j + 1], at_end=False)[0]
+            out.append(math.degrees(math.acos(float(np.clip(np.dot(t_out, t_in), -1, 1)))))
+    return out
+
+
+# -- offsets ------------------------------------------------------------------------------
+def test_offset_of_a_line_is_an_exact_translation():
+    line = bz.line_cubic(np.array([10.0, 20.0]), np.array([40.0, 20.0]))[None]
+    off = cr.offset_toward(line, np.array([True]), 3.0)
+    # The normal (-t_y, t_x) of a line running +x points +y (down on screen).
+    np.testing.assert_array_equal(off.curves[0], line[0] + [0.0, 3.0])
+    assert off.error.tolist() == [0.0]
+
+
+@pytest.mark.parametrize("distance", [-7.0, 3.0])
+def test_offset_of_a_circle_is_the_concentric_circle(distance):
+    chain = circle_chain(100.0, 100.0, 40.0)
+    off = cr.offset_toward(chain, np.zeros(4, bool), distance)
+    assert len(off.curves) == 4  # one cubic each: a circular arc's offset is its scaled copy
+    pts = bz.evaluate(off.curves, np.linspace(0, 1, 33)).reshape(-1, 2)
+    # The normal of a clockwise (on screen) circle points inwards: +d shrinks it.
+    radius = np.hypot(pts[:, 0] - 100, pts[:, 1] - 100)
+    assert np.abs(radius - (40.0 - distance)).max() < 40 * 3e-4 + cr.OFFSET_TOLERANCE
+
+
+def test_round_join_collapses_and_is_dropped():
+    # An arc of radius w/2 around a centre-line corner, offset by w/2 towards its centre.
+    arc = circle_chain(50.0, 50.0, 3.0)[:1]
+    off = cr.offset_toward(arc, np.array([False]), 3.0)
+    assert off.kept.tolist() == [False] and len(off.curves) == 0
+
+
+def test_ink_side_reads_the_coverage():
+    cov = np.zeros((40, 40))
+    cov[10:16, :] = 1.0  # a horizontal stroke 6 px thick, y in [10, 16)
+    top = bz.line_cubic(np.array([2.0, 10.0]), np.array([38.0, 10.0]))
+    bottom = bz.line_cubic(np.array([38.0, 16.0]), np.array([2.0, 16.0]))
+    outside = bz.line_cubic(np.array([2.0, 30.0]), np.array([38.0, 30.0]))
+    assert cr.ink_side(np.stack([top, bottom, outside]), cov, probe=1.5).tolist() == [1, 1, 0]
+
+
+# -- merges -------------------------------------------------------------------------------
+def test_merge_restores_a_split_cubic_and_respects_corners_and_groups():
+    quarter = circle_chain(0.0, 0.0, 50.0)[0]
+    pieces = bz.split_at_many(quarter, np.array([0.25, 0.5, 0.75]))
+    c, ln, g, err = cr.merge_segments(pieces, np.zeros(4, bool), np.zeros(4, int), tolerance=0.01)
+    assert c.shape == (1, 4, 2) and err[0] <= 0.01
+    # The same end points and tangents; within the tolerance of the quarter circle.
+    np.testing.assert_array_equal(c[0, [0, 3]], quarter[[0, 3]])
+    dist = bz.point_distance(c[0], bz.evaluate(quarter, np.linspace(0, 1, 33)))
+    assert dist.max() < 0.01
+    # Two groups are never merged across; nor is a corner (two sides of a square).
+    c, _, g, _ = cr.merge_segments(pieces, np.zeros(4, bool), np.array([0, 0, 1, 1]), tolerance=0.01)
+    assert len(c) == 2 and g.tolist() == [0, 1]
+    sq = square_chain(0, 0, 10, 10)
+    c, ln, _, _ = cr.merge_segments(sq, np.ones(4, bool), np.zeros(4, int), tolerance=0.5)
+    assert len(c) == 4 and ln.all()
+    # Collinear lines become one line.
+    two = np.stack([bz.line_cubic(np.array([0.0, 0.0]), np.array([5.0, 0.0])), bz.line_cubic(np.array([5.0, 0.0]), np.array([9.0, 0.0]))])
+    c, ln, _, _ = cr.merge_segments(two, np.ones(2, bool), np.zeros(2, int), tolerance=0.01)
+    assert len(c) == 1 and ln.tolist() == [True]
+    np.testing.assert_allclose(c[0], bz.line_cubic(np.array([0.0, 0.0]), np.array([9.0, 0.0])), atol=1e-9)
+
+
+# -- ring surgery ---------------------------------------------------------------------------
+def test_a_ring_along_a_closed_input_curve_takes_it_whole():
+    chain = circle_chain(100.0, 100.0, 50.0)
+    cand = cr.reuse_candidates([stroke(chain)], stroke_width=6.0)
+    rng = np.random.default_rng(0)
+    ring = polyline(chain) + rng.normal(0.0, 0.1, (1, 2))  # the completer's ring: close, not exact
+    res = cr.reuse_ring(ring, cand, stroke_width=6.0)
+    assert res is not None and res.bridges == 0
+    np.testing.assert_array_equal(res.curves, chain)  # uncut, bit for bit
+    assert res.reused_share == pytest.approx(1.0)
+
+
+def test_hidden_span_gets_a_g1_bridge_and_kept_pieces_are_exact_subcurves():
+    # A circle whose right third is hidden: the completer bridged it with a flatter curve.
+    chain = circle_chain(100.0, 100.0, 50.0)
+    cand = cr.reuse_candidates([stroke(chain)], stroke_width=6.0)
+    pts = polyline(chain)
+    ang = np.degrees(np.arctan2(pts[:, 1] - 100, pts[:, 0] - 100))
+    hidden = np.abs(ang) < 50
+    ring = pts.copy()
+    # Pull the hidden span in towards the centre smoothly (a made-up completion).
+    pull = np.cos(np.radians(ang[hidden]) * 90 / 50) * 12.0
+    ring[hidden] -= (pts[hidden] - 100) / 50 * pull[:, None]
+    res = cr.reuse_ring(ring, cand, stroke_width=6.0)
+    assert res is not None and res.bridges >= 1
+    assert max(g1_errors(res)) < 2.0
+    # Every reused segment is the candidate's own curve between two parameters.
+    for c, u0, u1, fwd in res.pieces:
+        piece = cr._span(cand.chains[c], cand.closed[c], u0, u1, fwd)
+        k = int(math.floor(min(u0, u1))) % 4
+        t = np.linspace(0, 1, 7)
+        src = bz.evaluate(piece[0], t)
+        lo = u0 - math.floor(u0)
+        want = bz.evaluate(chain[k], lo + t * (min(1.0, lo + 1.0) - lo) if len(piece) > 1 else lo + t * (u1 - u0))
+        np.testing.assert_allclose(src, want, atol=1e-9)
+    kept = res.curves[res.reused]
+    assert np.abs(bz.point_distance(chain, bz.evaluate(kept, np.linspace(0, 1, 9)).reshape(-1, 2))).max() < 1e-9
+    # About 5/18 of the circle was hidden.
+    assert 0.6 < res.reused_share < 0.8
+    assert res.curves[-1, 3].tolist() == res.curves[0, 0].tolist()
+
+
+def test_corner_rounded_by_the_ring_is_taken_from_the_input():
+    # A square centre line; the ring rounds its corners (as a face outline offset by w/2 does).
+    sq = square_chain(50.0, 50.0, 150.0, 120.0)
+    cand = cr.reuse_candidates([stroke(sq)], stroke_width=6.0)
+    inner = np.array([[53.0, 53.0], [147.0, 53.0], [147.0, 117.0], [53.0, 117.0]])
+    ring = []
+    for i in range(4):
+        a, b = inner[i], inner[(i + 1) % 4]
+        d = (b - a) / np.linalg.norm(b - a)
+        n = np.array([d[1], -d[0]])  # outwards for this clockwise (on screen) square
+        steps = np.arange(0.0, np.linalg.norm(b - a), 1.0)
+        ring.append(a + steps[:, None] * d + 3.0 * n)
+        turn = np.linspace(0, math.pi / 2, 6)[1:-1]
+        nxt = np.array([-n[1], n[0]]) * -1.0
+        ring.append(b + 3.0 * (np.cos(turn)[:, None] * n + np.sin(turn)[:, None] * -nxt))
+    res = cr.reuse_ring(np.vstack(ring), cand, stroke_width=6.0)
+    assert res is not None
+    assert len(res.curves) == 4 and res.reused.all() and res.bridges == 0
+    np.testing.assert_allclose(np.sort(res.curves[:, 0], axis=0), np.sort(sq[:, 0], axis=0), atol=1e-9)
+
+
+def test_no_contact_gives_none_and_bad_input_raises():
+    cand = cr.reuse_candidates([stroke(circle_chain(100.0, 100.0, 50.0))], stroke_width=6.0)
+    far = polyline(circle_chain(300.0, 300.0, 20.0))
+    assert cr.reuse_ring(far, cand, stroke_width=6.0) is None
+    with pytest.raises(ValueError, match="ring"):
+        cr.reuse_ring(np.zeros((2, 2)), cand, stroke_width=6.0)
+    with pytest.raises(ValueError, match="stroke_width"):
+        cr.reuse_candidates([], stroke_width=0.0)
+
+
+def test_neighbour_grid_finds_every_pair_within_the_radius():
+    rng = np.random.default_rng(1)
+    xy = rng.random((3000, 2)) * 100.0
+    queries = rng.random((200, 2)) * 110.0 - 5.0
+    qi, si = cr._Grid(xy, 1.5).pairs(queries, 1.5)
+    dist = np.hypot(queries[:, None, 0] - xy[None, :, 0], queries[:, None, 1] - xy[None, :, 1])
+    want = {tuple(p) for p in np.argwhere(dist <= 1.5).tolist()}
+    assert set(zip(qi.tolist(), si.tolist())) == want and len(want) > 50

@@ -64,6 +64,9 @@ def main(argv: list[str] | None = None) -> int:
             times.append(time.perf_counter() - start)
     print(f"cli: semlayer decompose examples/camera.svg, {args.cli_runs} runs, "
           f"median {statistics.median(times):.3f} s wall (min {min(times):.3f} s)")
+    if os.environ.get("PYTHONDONTWRITEBYTECODE"):
+        print("note: PYTHONDONTWRITEBYTECODE is set: an editable install recompiles semlayer's modules "
+              "at every start; a regular `pip install .` byte-compiles them once")
     return 0
 
 

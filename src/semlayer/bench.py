@@ -226,13 +226,13 @@ def markdown(results: dict) -> str:
             st = run["summary"]["stage_seconds_median"]
             lines.append(f"| {run['method']} | {run['input']} | " + " | ".join(
                 f"{st[s]:.3f}" if s in st else "-" for s in stages) + " |")
-    first = runs[0] if runs else None
-    if first:
+    main_method = runs[0]["method"] if runs else None
+    for run in (r for r in runs if r["method"] == main_method):
         groups: dict[str, list[dict]] = {}
-        for r in first["cases"]:
+        for r in run["cases"]:
             groups.setdefault(f"set {r['set']}", []).append(r)
             groups.setdefault(f"stroke {r['stroke_width']:g} px", []).append(r)
-        lines += ["", f"Breakdown of {first['method']} [{first['input']}]:", "",
+        lines += ["", f"Breakdown of {run['method']} [{run['input']}]:", "",
                   "| subset | cases | failed | " + " | ".join(METRICS) + " |",
                   "| --- | --- | --- | " + " | ".join("---" for _ in METRICS) + " |"]
         for name in sorted(groups):

@@ -235,29 +235,10 @@ def arc_to_cubics(
         dt -= 2 * math.pi
     elif sweep and dt < 0:
         dt += 2 * math.pi
-    n_seg = max(1, int(math.ceil(abs(dt) / (math.pi / 2) - 1e-9)))
-    step = dt / n_seg
-    k = 4.0 / 3.0 * math.tan(step / 4.0)
+    from semlayer.geometry.bezier import ellipse_arc_cubics
 
-    def point(t: float) -> tuple[float, float]:
-        ex, ey = rx * math.cos(t), ry * math.sin(t)
-        return cx + cos_p * ex - sin_p * ey, cy + sin_p * ex + cos_p * ey
-
-    def deriv(t: float) -> tuple[float, float]:
-        ex, ey = -rx * math.sin(t), ry * math.cos(t)
-        return cos_p * ex - sin_p * ey, sin_p * ex + cos_p * ey
-
-    segs = []
-    t = t1
-    px, py = x0, y0
-    for i in range(n_seg):
-        t_next = t1 + (i + 1) * step
-        d0 = deriv(t)
-        d1 = deriv(t_next)
-        qx, qy = (x, y) if i == n_seg - 1 else point(t_next)
-        segs.append((px + k * d0[0], py + k * d0[1], qx - k * d1[0], qy - k * d1[1], qx, qy))
-        px, py, t = qx, qy, t_next
-    return segs
+    arc = ellipse_arc_cubics((cx, cy), (rx, ry), phi, t1, dt, start=(x0, y0), end=(x, y))
+    return [tuple(float(v) for v in seg[1:].ravel()) for seg in arc]
 
 
 def _fmt(value: float, decimals: int) -> str:

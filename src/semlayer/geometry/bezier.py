@@ -1399,3 +1399,46 @@ def check_chain(chain: np.ndarray, *, closed: bool, min_length: float = ZERO_LEN
             problems.append(f"segments {short.tolist()} have zero length")
     if problems:
         raise ValueError("invalid chain: " + "; ".join(problems))
+
+
+def ellipse_arc_cubics(
+    centre: tuple[float, float],
+    radii: tuple[float, float],
+    rotation: float,
+    start_angle: float,
+    sweep: float,
+    *,
+    start: tuple[float, float] | None = None,
+    end: tuple[float, float] | None = None,
+    max_sweep: float = math.pi / 2.0,
+) -> np.ndarray:
+    """Cubics ``(N, 4, 2)`` of the elliptical arc ``centre + R(rotation) (rx cos t, ry sin t)``
+    for ``t`` from ``start_angle`` over ``sweep`` radians, one cubic per ``max_sweep`` at most,
+    with the classic ``4/3 tan(step/4)`` handles (a quarter circle within 2.7e-4 of its
+    radius). ``start``/``end`` replace the computed end points exactly when given.
+
+    >>> arc = ellipse_arc_cubics((0.0, 0.0), (1.0, 1.0), 0.0, 0.0, math.pi / 2)
+    >>> np.round(arc[0, [0, 3]], 9).tolist()
+    [[1.0, 0.0], [0.0, 1.0]]
+    """
+    cx, cy = centre
+    rx, ry = radii
+    cos_p, sin_p = math.cos(rotation), math.sin(rotation)
+    pieces = max(1, int(math.ceil(abs(sweep) / max_sweep - 1e-9)))
+    step = sweep / pieces
+    k = 4.0 / 3.0 * math.tan(step / 4.0)
+    t = start_angle + step * np.arange(pieces + 1)
+    ex, ey = rx * np.cos(t), ry * np.sin(t)
+    pts = np.stack([cx + cos_p * ex - sin_p * ey, cy + sin_p * ex + cos_p * ey], axis=1)
+    dx, dy = -rx * np.sin(t), ry * np.cos(t)
+    der = np.stack([cos_p * dx - sin_p * dy, sin_p * dx + cos_p * dy], axis=1)
+    if start is not None:
+        pts[0] = start
+    if end is not None:
+        pts[-1] = end
+    out = np.empty((pieces, 4, 2))
+    out[:, 0] = pts[:-1]
+    out[:, 1] = pts[:-1] + k * der[:-1]
+    out[:, 2] = pts[1:] - k * der[1:]
+    out[:, 3] = pts[1:]
+    return out

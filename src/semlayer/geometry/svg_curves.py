@@ -324,31 +324,17 @@ def _arc_rows(arc) -> list[tuple[float, ...]]:
     if rx <= 0 or ry <= 0 or not math.isfinite(sweep) or sweep == 0.0:
         dx, dy = (x1 - x0) / 3.0, (y1 - y0) / 3.0
         return [(x0, y0, x0 + dx, y0 + dy, x1 - dx, y1 - dy, x1, y1)]
-    pieces = max(1, int(math.ceil(abs(sweep) / ARC_PIECE_SWEEP - 1e-9)))
-    step = sweep / pieces
-    k = 4.0 / 3.0 * math.tan(step / 4.0)
-    phi = float(arc.get_rotation())
-    cphi, sphi = math.cos(phi), math.sin(phi)
-    cx, cy = float(arc.center.x), float(arc.center.y)
-    t = float(arc.get_start_t())
-
-    def point(a: float) -> tuple[float, float]:
-        ex, ey = rx * math.cos(a), ry * math.sin(a)
-        return cx + cphi * ex - sphi * ey, cy + sphi * ex + cphi * ey
-
-    def deriv(a: float) -> tuple[float, float]:
-        ex, ey = -rx * math.sin(a), ry * math.cos(a)
-        return cphi * ex - sphi * ey, sphi * ex + cphi * ey
-
-    out = []
-    px, py = x0, y0
-    for i in range(pieces):
-        a0, a1 = t + i * step, t + (i + 1) * step
-        qx, qy = (x1, y1) if i == pieces - 1 else point(a1)
-        d0, d1 = deriv(a0), deriv(a1)
-        out.append((px, py, px + k * d0[0], py + k * d0[1], qx - k * d1[0], qy - k * d1[1], qx, qy))
-        px, py = qx, qy
-    return out
+    arc_cubics = bz.ellipse_arc_cubics(
+        (float(arc.center.x), float(arc.center.y)),
+        (rx, ry),
+        float(arc.get_rotation()),
+        float(arc.get_start_t()),
+        sweep,
+        start=(x0, y0),
+        end=(x1, y1),
+        max_sweep=ARC_PIECE_SWEEP,
+    )
+    return [tuple(float(v) for v in seg.ravel()) for seg in arc_cubics]
 
 
 def _close(curves: np.ndarray, lines: np.ndarray, eps: float) -> tuple[np.ndarray, np.ndarray]:

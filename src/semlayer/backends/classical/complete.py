@@ -155,7 +155,13 @@ class ClassicalCompleter:
                 touching.update({(k, m), (m, k)})
         objects = self._assemble(contours, exits, entries, blocks, room, w, frozenset(touching))
         if self.hull_merge:
-            objects = self._hull_objects(objects, parts, contours, ranks, rank, own_ink, touching, w, shape)
+            related = {
+                (e.part, f.part)
+                for e in exits
+                for f in entries
+                if e.part != f.part and e.occluders & f.occluders and _relatable(e, f, self.relatable_angle)
+            }
+            objects = self._hull_objects(objects, parts, contours, ranks, rank, own_ink, related, w, shape)
 
         # 5. Shapes, priors, constraint -> amodal masks.
         done: set[int] = set()
@@ -554,11 +560,12 @@ class ClassicalCompleter:
             groups.append(merged)
         return [(sorted(m), rings, np.vstack(own)) for m, rings, own in groups]
 
-    def _hull_objects(self, objects, parts, contours, ranks, rank, own_ink, touching, w, shape):
+    def _hull_objects(self, objects, parts, contours, ranks, rank, own_ink, related, w, shape):
         """Convexity prior. An occluded object whose visible outline's convex hull adds only
         area that upper parts hide takes the hull as its completion; two fragments whose
-        joint hull passes the same test are one object (a convex part cut in two by an
-        occluder)."""
+        joint hull passes the same test, that do not touch, and one of whose ends continues
+        into the other's across a shared occluder are one object (a convex part cut in two
+        by an occluder)."""
         items = [list(o) for o in objects]  # [members, rings, own_pts]
 
         def hull_of(members, own_pts):
@@ -590,7 +597,9 @@ class ClassicalCompleter:
             for a in range(len(items)):
                 for b in range(a + 1, len(items)):
                     ma, mb = items[a][0], items[b][0]
-                    if any((x, y) in touching for x in ma for y in mb):
+                    if not any((x, y) in related or (y, x) in related for x in ma for y in mb):
+                        continue
+                    if any(_touch(parts[x].mask, parts[y].mask) for x in ma for y in mb):
                         continue
                     h = hull_of(ma + mb, np.vstack([items[a][2], items[b][2]]))
                     if h is None:
@@ -915,7 +924,9 @@ def _bending(pts: np.ndarray, k0: float = 0.0, k1: float = 0.0) -> float:
 
 def _inside_fraction(pts: np.ndarray, allowed: np.ndarray, w: float) -> float:
     """Share of points whose stroke (the point and about +-w/2 across the line, a pixel short
-    of the stroke edge) lies in ``allowed``."""
+    of the stroke edge) lies in ``allowed``; 0 when the points leave ``allowed`` for more
+    than half a stroke width in a row (points are about a pixel apart), since a stray
+    excursion draws a visible stroke however short the rest keeps it."""
     if len(pts) < 2:
         return 1.0
     h, wd = allowed.shape
@@ -933,6 +944,11 @@ def _inside_fraction(pts: np.ndarray, allowed: np.ndarray, w: float) -> float:
         hit = np.zeros(len(pts), dtype=bool)
         hit[valid] = allowed[rows[valid], cols[valid]]
         ok &= hit
+    if not ok.all():
+        bad = np.flatnonzero(np.diff(np.concatenate([[0], (~ok).astype(np.int8), [0]])))
+        longest = int((bad[1::2] - bad[0::2]).max())
+        if longest > max(3.0, w / 2.0):
+            return 0.0
     return float(ok.mean())
 
 

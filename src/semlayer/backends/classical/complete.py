@@ -74,7 +74,7 @@ class ClassicalCompleter:
     relatable_angle: float = 60.0
     """Degrees: two fragments' ends can be joined only if each end's tangent points within
     this angle of the line to the other end (Kellman and Shipley's relatability)."""
-    ellipse_tolerance: float = 0.09
+    ellipse_tolerance: float = 0.04
     """Ellipse prior: max distance of visible outline points, as a share of ``w`` (plus 0.7 px)."""
     hiding_scale: float = 8.0
     """Bridge-cost difference that counts as one vote in the good-continuation cue."""
@@ -90,9 +90,9 @@ class ClassicalCompleter:
     hull_single: bool = False
     """Also complete single occluded parts to their convex hull where that stays hidden."""
     use_ellipse: bool = True
-    ellipse_min_span: float = 120.0
+    ellipse_min_span: float = 150.0
     """Degrees of the ellipse the visible outline must cover for the ellipse prior."""
-    ellipse_max_growth: float = 4.0
+    ellipse_max_growth: float = 3.0
     """The ellipse prior may at most multiply the visible area by this."""
     use_corners: bool = True
 

@@ -199,3 +199,39 @@ def test_neighbour_grid_finds_every_pair_within_the_radius():
     dist = np.hypot(queries[:, None, 0] - xy[None, :, 0], queries[:, None, 1] - xy[None, :, 1])
     want = {tuple(p) for p in np.argwhere(dist <= 1.5).tolist()}
     assert set(zip(qi.tolist(), si.tolist())) == want and len(want) > 50
+
+
+# -- compaction -----------------------------------------------------------------------------
+def test_compaction_joins_collinear_lines_and_merges_bridges_but_keeps_reused_curves():
+    # A ring: reused quarter circle, then a hidden span bridged by two smooth halves of one
+    # cubic, then three collinear lines (one reused), closing back.
+    arc = circle_chain(0.0, 0.0, 50.0)[0]  # (50, 0) -> (0, 50)
+    tail = np.array([[0.0, 50.0], [-20.0, 50.0], [-40.0, 30.0], [-50.0, 0.0]])
+    halves = np.stack(bz.split_at(tail, 0.4))
+    pts = [np.array([-50.0, 0.0]), np.array([-50.0, -20.0]), np.array([-50.0, -35.0]), np.array([-50.0, -50.0])]
+    lines = [bz.line_cubic(a, b) for a, b in zip(pts[:-1], pts[1:])]
+    back = bz.line_cubic(pts[-1], arc[0])
+    ring = np.stack([arc, *halves, *lines, back])
+    reused = np.array([True, False, False, False, True, False, False])
+    c, r = cr.compact_ring(ring, reused)
+    assert len(c) == 4  # arc, one bridge, one line, the closing line
+    assert r.tolist().count(True) == 1
+    k = int(np.flatnonzero(r)[0])
+    np.testing.assert_array_equal(c[k], arc)  # the reused curve is untouched
+    # the merged bridge stays within the tolerance of the cubic the halves came from
+    bridge = c[(k + 1) % len(c)]
+    np.testing.assert_array_equal(bridge[[0, 3]], tail[[0, 3]])
+    dist = cr._curve_distance(bridge[None], bz.evaluate(tail[None], np.linspace(0, 1, 41)).reshape(-1, 2))
+    assert dist.max() <= cr.COMPACT_TOLERANCE
+    # ... and the lines run straight through
+    assert any(np.abs(s - bz.line_cubic(pts[0], pts[-1])).max() < 1e-9 for s in c)
+    # closed and continuous
+    np.testing.assert_array_equal(c[1:, 0], c[:-1, 3])
+    np.testing.assert_array_equal(c[-1, 3], c[0, 0])
+
+
+def test_compaction_leaves_corners_and_non_collinear_lines():
+    sq = square_chain(0.0, 0.0, 10.0, 10.0)
+    c, r = cr.compact_ring(sq, np.zeros(4, bool))
+    np.testing.assert_array_equal(c, sq)
+    assert not r.any()

@@ -45,9 +45,11 @@ from semlayer.geometry.svg_curves import CurveChain
 # ---------------------------------------------------------------------------------------
 # Tolerances (pixels unless stated)
 # ---------------------------------------------------------------------------------------
-OFFSET_TOLERANCE = 0.02
+OFFSET_TOLERANCE = 0.2
 """Largest deviation of an offset candidate cubic from the exact offset (checked at
-:data:`OFFSET_SAMPLES` parameters)."""
+:data:`OFFSET_SAMPLES` parameters). A tenth of the flattening tools' own error would halve
+most arcs; on 40 tuning cases (``cache/tune6``) 0.02 / 0.1 / 0.2 px left 80 / 88 / 91 % of
+the parts with at most potrace's nodes, at 98.9 % fidelity each time."""
 OFFSET_MAX_DEPTH = 5
 """A segment is halved at most this many times to meet :data:`OFFSET_TOLERANCE`."""
 OFFSET_SAMPLES = 9
@@ -136,6 +138,11 @@ TANGENT_STEP = 2
 PROJECT_NEWTON_STEPS = 4
 DISTANCE_SAMPLES = 16
 """Samples per cubic when distances to curves are measured (tolerance checks)."""
+COMPACT_TOLERANCE = 0.3
+"""Consecutive bridge cubics are merged into one where it stays within this of them."""
+COLLINEAR_TOLERANCE = 0.02
+"""Consecutive straight segments whose shared end lies within this of the line through
+their outer ends are one line."""
 
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(8)
 
@@ -964,6 +971,9 @@ def reuse_ring(
         flags += [np.ones(len(p.segs), bool), np.zeros(len(fill), bool)]
     curves, reused = _clean(np.concatenate(segs_all), np.concatenate(flags))
     lengths = _lengths(curves)
+    reused_length = float(lengths[reused].sum())
+    curves, reused = compact_ring(curves, reused)
+    lengths = _lengths(curves)
 
     extended = float(sum(p.extended for p in pieces))
     return RingReuse(
@@ -972,7 +982,7 @@ def reuse_ring(
         pieces=tuple((p.chain, p.u0, p.u1, p.forward) for p in pieces),
         bridges=int(bridges),
         corners=int(corners),
-        reused_length=float(lengths[reused].sum()) - extended,
+        reused_length=reused_length - extended,
         extended_length=extended,
         total_length=float(lengths.sum()),
         seam_angle=seam,
@@ -1546,6 +1556,65 @@ def _polyline_distance(pts: np.ndarray, poly: np.ndarray) -> np.ndarray:
     t = np.clip((rel * d[None]).sum(axis=2) / l2[None], 0.0, 1.0)
     foot = a[None] + t[..., None] * d[None]
     return np.hypot(*(pts[:, None, :] - foot).transpose(2, 0, 1)).min(axis=1)
+
+
+def compact_ring(
+    curves: np.ndarray, reused: np.ndarray, *, tolerance: float | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Fewer segments for a closed chain ``(K, 4, 2)`` without touching reused geometry:
+    consecutive collinear straight segments (reused or not) become one line, which draws
+    exactly the same; runs of new (bridge) segments that meet smoothly are merged by
+    :func:`merge_segments` wherever the merged cubic stays within ``tolerance`` (default
+    :data:`COMPACT_TOLERANCE`) of the bridges it replaces. Reused curves are never re-fitted.
+    Returns ``(curves, reused)``; a merged line is reused only when all its parts were.
+
+    >>> sq = np.array([[0., 0.], [5., 0.], [10., 0.], [10., 10.], [0., 10.]])
+    >>> ring = np.stack([bz.line_cubic(a, b) for a, b in zip(sq, np.roll(sq, -1, axis=0))])
+    >>> c, r = compact_ring(ring, np.array([True, False, True, True, True]))
+    >>> len(c), r.tolist()
+    (4, [False, True, True, True])
+    """
+    tol = COMPACT_TOLERANCE if tolerance is None else float(tolerance)
+    c = np.array(curves, dtype=np.float64)
+    r = np.asarray(reused, dtype=bool).copy()
+    if len(c) < 3:
+        return c, r
+    # 1. Collinear lines, around the ring (the pair across its start included).
+    lines = np.array([_is_line(s) for s in c], dtype=bool)
+    changed = True
+    while changed and len(c) > 3:
+        changed = False
+        for i in range(len(c)):
+            j = (i + 1) % len(c)
+            if not (lines[i] and lines[j]):
+                continue
+            a, m, b = c[i, 0], c[i, 3], c[j, 3]
+            d = b - a
+            n = float(np.hypot(*d))
+            if n <= 1e-9 or float(np.dot(m - a, d)) <= 0 or float(np.dot(b - m, d)) <= 0:
+                continue
+            if abs(float(d[0] * (m - a)[1] - d[1] * (m - a)[0])) / n > COLLINEAR_TOLERANCE:
+                continue
+            c[i] = bz.line_cubic(a, b)
+            r[i] = bool(r[i] and r[j])
+            c, r, lines = np.delete(c, j, axis=0), np.delete(r, j), np.delete(lines, j)
+            if j == 0:  # the ring now starts one segment later
+                c, r, lines = np.roll(c, 1, axis=0), np.roll(r, 1), np.roll(lines, 1)
+            changed = True
+            break
+    # 2. Runs of new segments, the ring rotated so that none wraps around its start.
+    if tol > 0 and not r.all() and r.any():
+        start = int(np.flatnonzero(r & ~np.roll(r, -1))[0]) + 1  # just after a reused one
+        c, r, lines = np.roll(c, -start, axis=0), np.roll(r, -start), np.roll(lines, -start)
+        # Each reused segment is a group of its own (merge_segments leaves it as it is).
+        group = np.cumsum(np.concatenate([[0], (r[1:] | r[:-1]).astype(int)]))
+        group_reused = np.zeros(int(group[-1]) + 1, dtype=bool)
+        group_reused[group[r]] = True
+        c, lines, group, _ = merge_segments(c, lines, group, tolerance=tol)
+        r = group_reused[group]
+    c[1:, 0] = c[:-1, 3]
+    c[-1, 3] = c[0, 0]
+    return c, r
 
 
 def _clean(curves: np.ndarray, reused: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

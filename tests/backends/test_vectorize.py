@@ -244,6 +244,46 @@ def test_given_outline_takes_precedence():
     assert len(sub) <= 6
 
 
+def rounded_square_ring(x0: float, y0: float, x1: float, y1: float, r: float, step: float = 1.0) -> np.ndarray:
+    """Points about ``step`` apart round a square whose corners are arcs of radius ``r``."""
+    pts = []
+    corners = [(x1 - r, y0 + r, -np.pi / 2), (x1 - r, y1 - r, 0.0), (x0 + r, y1 - r, np.pi / 2), (x0 + r, y0 + r, np.pi)]
+    for k, (cx, cy, a0) in enumerate(corners):
+        for a in np.linspace(a0, a0 + np.pi / 2, max(2, int(np.pi / 2 * r / step)), endpoint=False):
+            pts.append((cx + r * np.cos(a), cy + r * np.sin(a)))
+        nx, ny, _ = corners[(k + 1) % 4]
+        ex, ey = cx + r * np.cos(a0 + np.pi / 2), cy + r * np.sin(a0 + np.pi / 2)
+        sx, sy = nx + r * np.cos(a0 + np.pi / 2), ny + r * np.sin(a0 + np.pi / 2)
+        n = max(2, int(np.hypot(sx - ex, sy - ey) / step))
+        for t in np.linspace(0, 1, n, endpoint=False):
+            pts.append((ex + t * (sx - ex), ey + t * (sy - ey)))
+    return np.array(pts)
+
+
+def test_outline_corners_rounded_by_half_the_stroke_come_back_sharp():
+    # A completed outline is the face boundary moved out by w / 2: a square centre line
+    # arrives with corners rounded to radius w / 2. The fit restores the four corners.
+    ring = rounded_square_ring(40, 50, 160, 150, STROKE / 2.0)
+    d = make_drawing()
+    _, painted = masks(rect(40, 50, 160, 150))
+    vp = FitVectorizer().vectorize(d, part(painted, outline=(ring,)))
+    check_well_formed(vp)
+    (sub,) = pixel_subpaths(vp, d)
+    assert len(sub) == 4
+    np.testing.assert_allclose(np.sort(sub[:, 0, 0]), [40, 40, 160, 160], atol=0.3)
+    np.testing.assert_allclose(np.sort(sub[:, 0, 1]), [50, 50, 150, 150], atol=0.3)
+
+
+def test_outline_with_really_round_corners_keeps_them():
+    ring = rounded_square_ring(40, 50, 160, 150, 25.0)
+    d = make_drawing()
+    _, painted = masks(rect(40, 50, 160, 150, radius=25.0))
+    vp = FitVectorizer().vectorize(d, part(painted, outline=(ring,)))
+    (sub,) = pixel_subpaths(vp, d)
+    assert vp.stats["corners"] == 0
+    assert bz.fit_error(sub, ring) <= TOLERANCE + 1e-9
+
+
 # -- coordinates -----------------------------------------------------------------------------
 def test_user_units_follow_the_canvas_mapping():
     shape, painted = masks(rect(50, 60, 150, 140, 20))

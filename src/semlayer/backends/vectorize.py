@@ -60,6 +60,9 @@ DECIMATE_MIN_VERTICES = 60
 """Smaller rings and lines keep all their vertices."""
 CORNER_WINDOW = 2.5
 """Arc length on each side over which a contour's turning is measured for corners."""
+OUTLINE_CORNER_WINDOW = 0.9
+"""Completed outline rings: corner window in stroke widths (their corners are arcs of radius
+``w / 2``, about 0.8 w long for a right angle)."""
 CORNER_CUT = 1.0
 """Vertices within ``CORNER_CUT / cos(turn / 2)`` of a corner (smoothed away by the grid)
 are replaced by the intersection of the two sides' lines (at most 3 times this)."""
@@ -215,7 +218,9 @@ class FitVectorizer:
         stats: dict[str, Any] = {"backend": "fit", "potrace_nodes": None, "thin_rings": 0, "corners": 0}
         if part.outline is not None:
             closed = part.kind != "open"
-            subpaths = [self._fit_polyline(np.asarray(p, np.float64), closed, stats) for p in part.outline]
+            subpaths = [
+                self._fit_polyline(np.asarray(p, np.float64), closed, stats, width=w) for p in part.outline
+            ]
             subpaths = [s for s in subpaths if s is not None]
             source = "outline"
             origin = np.zeros(2)
@@ -313,7 +318,14 @@ class FitVectorizer:
 
     # -- centre lines ------------------------------------------------------------------
     def _fit_polyline(
-        self, poly: np.ndarray, closed: bool, stats: dict, *, noisy: bool = False, allow_dot: bool = True
+        self,
+        poly: np.ndarray,
+        closed: bool,
+        stats: dict,
+        *,
+        noisy: bool = False,
+        allow_dot: bool = True,
+        width: float | None = None,
     ) -> np.ndarray | None:
         """Fit a pixel polyline: a given outline (``noisy=False``: fitted as it is, within
         the tolerance) or a skeleton centre line (``noisy=True``: a staircase of pixel
@@ -346,7 +358,17 @@ class FitVectorizer:
             if len(dedupe(data, closed=closed)) < (3 if closed else 2):
                 return _dot(pts[0], DOT_RADIUS, closed) if allow_dot else None
         else:
-            corners = detect_corners(pts, self.corner_window, closed=closed, min_angle_deg=self.corner_angle)
+            # A completed outline is the face's boundary moved out by half the stroke width,
+            # so a corner of the drawing's centre line comes as an arc of radius w / 2: look
+            # for corners over that scale and rebuild them from the two sides.
+            window = self.corner_window if width is None else max(self.corner_window, OUTLINE_CORNER_WINDOW * width)
+            corners = detect_corners(pts, window, closed=closed, min_angle_deg=self.corner_angle)
+            if len(corners) and self.sharpen and width is not None:
+                turn = turning_angles(pts, window, closed=closed)[corners]
+                cut = np.clip(0.5 * width * np.tan(turn / 2.0) + 1.0, 1.0, 2.0 * width)
+                pts, corners, _ = sharpen_corners(
+                    pts, corners, closed=closed, cut=cut, reach=CORNER_REACH, max_reach=CORNER_MAX_REACH
+                )
             tangents, _ = polyline_frame(pts, closed=closed, corners=corners)
             idx = _thin_out(pts, corners, closed=closed)
             data, tangents, slack = pts[idx], tangents[idx], None

@@ -235,3 +235,24 @@ def test_compaction_leaves_corners_and_non_collinear_lines():
     c, r = cr.compact_ring(sq, np.zeros(4, bool))
     np.testing.assert_array_equal(c, sq)
     assert not r.any()
+
+
+def test_a_cut_near_a_knot_moves_to_it_and_leaves_no_sliver():
+    # A circle hidden from just past the top knot (270 degrees on screen) to the right
+    # knot: the contact stretch ends a pixel after the top knot.
+    chain = circle_chain(100.0, 100.0, 50.0)
+    cand = cr.reuse_candidates([stroke(chain)], stroke_width=6.0)
+    pts = polyline(chain, spacing=0.5)
+    ang = np.degrees(np.arctan2(pts[:, 1] - 100, pts[:, 0] - 100)) % 360
+    gap_from = 270.0 + math.degrees(1.2 / 50.0)  # 1.2 px of arc past the knot
+    hidden = ang > gap_from
+    ring = pts.copy()
+    pull = np.sin(np.radians((ang[hidden] - gap_from) * 180 / (360 - gap_from))) * 8.0
+    ring[hidden] -= (pts[hidden] - 100) / 50 * pull[:, None]
+    res = cr.reuse_ring(ring, cand, stroke_width=6.0)
+    assert res is not None
+    lengths = cr._lengths(res.curves)
+    assert lengths.min() > cr.KNOT_SNAP_LENGTH
+    # the reused stretch ends exactly on the top knot, not 1.2 px past it
+    ends = np.concatenate([res.curves[res.reused][:, 0], res.curves[res.reused][:, 3]])
+    assert np.hypot(*(ends - chain[3, 0]).T).min() < 1e-9

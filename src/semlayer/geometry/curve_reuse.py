@@ -104,6 +104,12 @@ JOIN_DISTANCE = 0.15
 OVERLAP_JOIN = 0.5
 """Overlapping stretches (the next begins behind the end of this one, running alongside)
 are cut back and joined when their ends are then at most this far apart."""
+KNOT_SNAP_LENGTH = 2.0
+"""A stretch's cut within this arc length of a knot of its candidate moves to the knot.
+Flattening splits a stroke's sides where other strokes meet them, so a contact stretch
+that ends at a junction ends a pixel or so from a knot; cutting there would leave a sliver
+segment. On 50 ``cache/tune2`` cases 0.05 / 2 / 3 px left 81.0 / 84.5 / 84.5 % of the
+parts with at most potrace's nodes, at 97.9 % fidelity each time."""
 MIN_SEGMENT = 0.05
 """Cuts within this arc length of a knot move to the knot (no sliver segments)."""
 CONTINUE_FACTOR = 1.5
@@ -1154,12 +1160,12 @@ def _point_rows(c: np.ndarray, t: np.ndarray) -> np.ndarray:
 
 
 def _snap_u(chain: np.ndarray, u: float) -> float:
-    """``u`` moved to the nearest knot when within :data:`MIN_SEGMENT` of it (arc length)."""
+    """``u`` moved to the nearest knot when within :data:`KNOT_SNAP_LENGTH` of it (arc length)."""
     n = len(chain)
     k = int(min(max(math.floor(u), 0), n - 1))
     t = u - k
     poly = float(np.hypot(*np.diff(chain[k], axis=0).T).sum())
-    eps = MIN_SEGMENT / max(poly, 1e-12)
+    eps = KNOT_SNAP_LENGTH / max(poly, 1e-12)
     if t <= eps:
         return float(k)
     if t >= 1.0 - eps:

@@ -284,6 +284,23 @@ def test_outline_with_really_round_corners_keeps_them():
     assert bz.fit_error(sub, ring) <= TOLERANCE + 1e-9
 
 
+def test_merging_fitted_neighbours_saves_nodes_within_its_tolerance():
+    t = np.linspace(0, 2 * np.pi, 400, endpoint=False)
+    wobble = 1.0 + 0.08 * np.sin(3 * t)
+    ring = np.stack([100 + 70 * wobble * np.cos(t), 100 + 45 * wobble * np.sin(t)], axis=1)
+    ring += np.random.default_rng(0).normal(scale=0.15, size=ring.shape)
+    d = make_drawing()
+    _, painted = masks(circle(100, 100, 10))
+    plain = FitVectorizer(merge_tolerance=0.0).vectorize(d, part(painted, outline=(ring,)))
+    merged = FitVectorizer(merge_tolerance=0.4).vectorize(d, part(painted, outline=(ring,)))
+    check_well_formed(merged)
+    assert merged.node_count < plain.node_count
+    (sub,) = pixel_subpaths(merged, d)
+    assert bz.fit_error(sub, ring) <= TOLERANCE + 0.4 + 0.15 * 3
+    with pytest.raises(ValueError, match="merge_tolerance"):
+        FitVectorizer(merge_tolerance=-1.0)
+
+
 # -- coordinates -----------------------------------------------------------------------------
 def test_user_units_follow_the_canvas_mapping():
     shape, painted = masks(rect(50, 60, 150, 140, 20))

@@ -63,6 +63,11 @@ CORNER_WINDOW = 2.5
 OUTLINE_CORNER_WINDOW = 0.9
 """Completed outline rings: corner window in stroke widths (their corners are arcs of radius
 ``w / 2``, about 0.8 w long for a right angle)."""
+MERGE_TOLERANCE = 0.4
+"""Fitted neighbours are merged where one cubic stays within this of both: the fit's
+tolerance holds per vertex, and its greedy splits leave more nodes than potrace needs. On
+``cache/tune6`` (PNG input) 0 / 0.2 / 0.3 / 0.4 / 0.5 px left 85 / 87 / 88 / 91 / 96 % of
+the parts with at most potrace's nodes at 96.9 / 96.9 / 96.8 / 96.8 / 96.6 % fidelity."""
 CORNER_CUT = 1.0
 """Vertices within ``CORNER_CUT / cos(turn / 2)`` of a corner (smoothed away by the grid)
 are replaced by the intersection of the two sides' lines (at most 3 times this)."""
@@ -101,7 +106,7 @@ SPUR_PRUNE = 1.0
 DOT_RADIUS = 0.5
 """Radius of the ring standing for a part whose centre line is a single point."""
 
-_OPTIONS = ("corner_window", "corner_angle", "sharpen_corners", "compare_potrace", "min_area")
+_OPTIONS = ("corner_window", "corner_angle", "sharpen_corners", "compare_potrace", "min_area", "merge_tolerance")
 
 
 def _thin_out(pts: np.ndarray, corners: np.ndarray, *, closed: bool) -> np.ndarray:
@@ -187,12 +192,14 @@ def _dot(center: np.ndarray, radius: float, closed: bool) -> np.ndarray:
 class FitVectorizer:
     """Sub-pixel contour tracing and corner-aware cubic fitting (the default backend).
 
-    ``tolerance``: the largest distance in pixels between the curves and the traced outline,
-    beyond what the pixel grid leaves unknown (``SLACK_SCALE`` of each contour vertex's
-    half-pixel uncertainty along the normal). Options: ``corner_window`` (px),
-    ``corner_angle`` (degrees), ``sharpen_corners`` (bool), ``compare_potrace`` (bool: also
-    trace with potrace and record its node count in ``stats["potrace_nodes"]``; slow with
-    the pure-Python port), ``min_area`` (px^2: smaller rings are dropped).
+    ``tolerance``: the largest distance in pixels between the fitted curves and the traced
+    outline, beyond what the pixel grid leaves unknown (``SLACK_SCALE`` of each contour
+    vertex's half-pixel uncertainty along the normal), before smooth neighbours are merged
+    within ``merge_tolerance`` more. Options: ``corner_window`` (px), ``corner_angle``
+    (degrees), ``sharpen_corners`` (bool), ``compare_potrace`` (bool: also trace with potrace
+    and record its node count in ``stats["potrace_nodes"]``; slow with the pure-Python
+    port), ``min_area`` (px^2: smaller rings are dropped), ``merge_tolerance`` (px, default
+    :data:`MERGE_TOLERANCE`; 0 keeps the fit's segments).
     """
 
     def __init__(self, tolerance: float = DEFAULT_TOLERANCE, **options: Any) -> None:
@@ -207,6 +214,9 @@ class FitVectorizer:
         self.sharpen = bool(options.get("sharpen_corners", True))
         self.compare_potrace = bool(options.get("compare_potrace", False))
         self.min_area = float(options.get("min_area", MIN_CONTOUR_AREA))
+        self.merge_tolerance = float(options.get("merge_tolerance", MERGE_TOLERANCE))
+        if not (math.isfinite(self.merge_tolerance) and self.merge_tolerance >= 0):
+            raise ValueError(f"merge_tolerance must be a number of pixels >= 0, got {self.merge_tolerance!r}")
         if not (self.corner_window > 0 and 0 < self.corner_angle < 180 and self.min_area >= 0):
             raise ValueError("corner_window must be > 0, corner_angle in (0, 180), min_area >= 0")
 
@@ -305,7 +315,7 @@ class FitVectorizer:
         corners = np.searchsorted(idx, corners)
         if len(dedupe(data, closed=True)) < 3:
             return None
-        return bz.fit_polyline(
+        return self._compact(bz.fit_polyline(
             data,
             self.tolerance,
             closed=True,
@@ -314,7 +324,18 @@ class FitVectorizer:
             tangents=tangents[idx],
             tangent_window=TANGENT_WINDOW,
             straight_run=STRAIGHT_RUN,
-        )
+        ))
+
+    def _compact(self, chain: np.ndarray) -> np.ndarray:
+        """Neighbouring cubics of a fitted chain that meet smoothly become one wherever it
+        stays within ``merge_tolerance`` of both (corners stay)."""
+        if chain is None or len(chain) < 2 or self.merge_tolerance <= 0:
+            return chain
+        from semlayer.geometry.curve_reuse import _is_line, merge_segments
+
+        lines = np.array([_is_line(seg) for seg in chain], dtype=bool)
+        merged, _, _, _ = merge_segments(chain, lines, np.zeros(len(chain), dtype=np.int64), tolerance=self.merge_tolerance)
+        return merged
 
     # -- centre lines ------------------------------------------------------------------
     def _fit_polyline(
@@ -374,7 +395,7 @@ class FitVectorizer:
             data, tangents, slack = pts[idx], tangents[idx], None
             corners = np.searchsorted(idx, corners)
         stats["corners"] += int(len(corners))
-        return bz.fit_polyline(
+        return self._compact(bz.fit_polyline(
             data,
             self.tolerance,
             closed=closed,
@@ -383,7 +404,7 @@ class FitVectorizer:
             tangents=tangents,
             tangent_window=TANGENT_WINDOW,
             straight_run=STRAIGHT_RUN,
-        )
+        ))
 
     def _edge_chains(self, graph: SkeletonGraph, stats: dict) -> list[np.ndarray | None]:
         chains: list[np.ndarray | None] = []

@@ -151,6 +151,11 @@ def test_data_cli_cases_and_segmentation(tmp_path, capsys):
     assert data_main(["cases", "--source", str(tmp_path / "nothing"), "--split", "dev", "--out", str(out),
                       "--sets", "toyset=1"]) == 2
     assert "no such file" in capsys.readouterr().err
+    # Evaluation cases come from the reserved sets only.
+    assert data_main(["cases", "--source", str(tmp_path / "icons"), "--norm-cache", "", "--jobs", "1",
+                      "--split", "eval", "--out", str(tmp_path / "ev"), "--sets", "toyset=1"]) == 2
+    assert "development set" in capsys.readouterr().err
+    assert not (tmp_path / "ev").exists()
 
 
 @pytest.mark.skipif(sys.platform == "win32", reason="shell script stands in for npm")
@@ -174,3 +179,5 @@ def test_fetch_runs_npm_pack_and_unpacks(tmp_path):
     assert len((tmp_path / "calls").read_text().splitlines()) == 1
     with pytest.raises(ValueError, match="reserved"):
         fetch_sets(["openmoji"], cache, npm=str(npm))
+    with pytest.raises(ValueError, match="development set"):  # evaluation fetches reserved sets only
+        fetch_sets(["toyset"], cache, npm=str(npm), evaluation=True)

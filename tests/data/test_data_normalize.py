@@ -171,3 +171,18 @@ def test_split_is_a_pure_function_of_set_and_family():
     assert 0.07 < shares.count("dev") / 2000 < 0.13
     fci = [split_of("flat-color-icons", f"icon-{i}") for i in range(2000)]
     assert 0.35 < fci.count("dev") / 2000 < 0.45 and 0.35 < fci.count("tune") / 2000 < 0.45
+
+
+def test_reserved_sets_are_read_only_for_evaluation_and_then_alone(tmp_path):
+    _write_set(tmp_path / "cache", "toyset", {"a": RECTS})
+    _write_set(tmp_path / "cache", "openmoji", {"b": RECTS, "c": RECTS.replace("#f00", "#0f0")})
+    # Without the flag only the development set is read; with it only the reserved one.
+    assert [i.set for i in iter_icons(tmp_path / "cache")] == ["toyset"]
+    assert {i.set for i in iter_icons(tmp_path / "cache", evaluation=True)} == {"openmoji"}
+    with pytest.raises(ValueError, match="development set"):
+        list(iter_icons(tmp_path / "cache", sets=["toyset"], evaluation=True))
+    results = normalize_source(tmp_path / "cache", sets=["openmoji"], jobs=1, evaluation=True)
+    entries = build_catalog(results)
+    assert entries and {e.split for e in entries} == {"eval"}
+    assert split_of("fxemoji", "anything") == "eval"
+    assert "eval" not in {split_of("twemoji", f"icon-{i}") for i in range(500)}

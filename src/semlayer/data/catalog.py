@@ -28,7 +28,8 @@ from semlayer.data.normalize import (
 )
 from semlayer.data.sources import IconSVG, SetInfo, find_icon_sets, iter_icons
 
-SPLITS: tuple[str, ...] = ("dev", "tune", "train")
+SPLITS: tuple[str, ...] = ("dev", "tune", "train", "eval")
+"""``eval``: every icon of a set reserved for independent evaluation (never trained or tuned on)."""
 SPLIT_FRACTIONS: dict[str, tuple[float, float]] = {
     "flat-color-icons": (0.4, 0.4),
 }
@@ -46,7 +47,12 @@ def unit_hash(text: str) -> float:
 
 
 def split_of(set_name: str, family: str) -> str:
-    """``"dev"``, ``"tune"`` or ``"train"`` for a family (its smallest stem) of a set."""
+    """``"dev"``, ``"tune"`` or ``"train"`` for a family (its smallest stem) of a set;
+    ``"eval"`` for every icon of a reserved set."""
+    from semlayer.data.sources import RESERVED_SETS
+
+    if set_name in RESERVED_SETS:
+        return "eval"
     dev, tune = SPLIT_FRACTIONS.get(set_name, DEFAULT_FRACTIONS)
     u = unit_hash(f"split/{set_name}/{family}")
     if u < dev:
@@ -116,20 +122,27 @@ def normalize_source(
     cache_dir: str | Path | None = None,
     jobs: int | None = None,
     progress: bool = False,
+    evaluation: bool = False,
 ) -> list[ReferenceIcon | Rejected]:
-    """Normalise every icon of ``sets`` under ``source`` (results cached per set).
+    """Normalise every icon of ``sets`` under ``source`` (results cached per set;
+    ``evaluation``: the reserved sets, see :func:`semlayer.data.sources.check_not_reserved`).
 
     The cache (one JSONL file per set and normaliser version) makes later runs instant.
     ``jobs`` worker processes (default: all cores).
     """
     config = config or FilterConfig()
     found = find_icon_sets(source)
-    chosen = list(sets) if sets else sorted(found)
+    if sets:
+        chosen = list(sets)
+    else:
+        from semlayer.data.sources import RESERVED_SETS
+
+        chosen = [s for s in sorted(found) if (s in RESERVED_SETS) == evaluation]
     out: list[ReferenceIcon | Rejected] = []
     for set_name in chosen:
         if set_name not in found:
             raise ValueError(f"{source}: icon set {set_name!r} not found; available: {', '.join(sorted(found))}")
-        icons = list(iter_icons(source, sets=[set_name]))
+        icons = list(iter_icons(source, sets=[set_name], evaluation=evaluation))
         info = icons[0].info if icons else SetInfo(prefix=set_name)
         cache = _cache_file(Path(cache_dir), set_name, found[set_name], config) if cache_dir else None
         if cache is not None and cache.is_file():
@@ -266,8 +279,11 @@ def load_catalog(
     cache_dir: str | Path | None = None,
     jobs: int | None = None,
     progress: bool = False,
+    evaluation: bool = False,
 ) -> list[CatalogEntry]:
     """:func:`normalize_source` then :func:`build_catalog`."""
     return build_catalog(
-        normalize_source(source, sets=sets, config=config, cache_dir=cache_dir, jobs=jobs, progress=progress)
+        normalize_source(
+            source, sets=sets, config=config, cache_dir=cache_dir, jobs=jobs, progress=progress, evaluation=evaluation
+        )
     )

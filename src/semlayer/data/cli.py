@@ -6,6 +6,9 @@ Subcommands::
     semlayer data stats --source cache/icons
     semlayer data cases --source cache/icons --split dev --out benchmarks/dev \\
         --sets flat-color-icons=45,twemoji=45,fluent-emoji-flat=10 --stroke-widths 6,14
+    semlayer data fetch --evaluation --sets fxemoji,emojione --cache cache/eval-icons
+    semlayer data cases --source cache/eval-icons --split eval --out cache/eval \\
+        --sets fxemoji=50,emojione=50 --stroke-widths 6
     semlayer data segmentation --source cache/icons --out cache/segmentation
     semlayer data completion --source cache/icons --out cache/completion50k --count 50000
 
@@ -65,6 +68,10 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--sets", type=_csv, default=["twemoji", "flat-color-icons"], help="comma-separated set names (SET or SET@VERSION)")
     f.add_argument("--cache", default=DEFAULT_SOURCE, help=f"cache folder (default {DEFAULT_SOURCE})")
     f.add_argument("--force", action="store_true", help="fetch again even if unpacked")
+    f.add_argument(
+        "--evaluation", action="store_true",
+        help="fetch the sets reserved for independent evaluation (and only those; use another --cache)",
+    )
 
     s = sub.add_parser("stats", help="icons per set and split after normalising and filtering")
     _common(s)
@@ -73,7 +80,10 @@ def build_parser() -> argparse.ArgumentParser:
     c = sub.add_parser("cases", help="write benchmark case folders (gt.svg, input.svg, input.png, meta.json)")
     _common(c)
     c.add_argument("--out", required=True, help="folder to write the cases into")
-    c.add_argument("--split", choices=("dev", "tune", "train"), required=True)
+    c.add_argument(
+        "--split", choices=("dev", "tune", "train", "eval"), required=True,
+        help="eval: cases from the sets reserved for independent evaluation (measure only)",
+    )
     c.add_argument("--sets", type=_quotas, required=True, metavar="SET=N,...", help="cases per set, e.g. twemoji=50,flat-color-icons=50")
     c.add_argument("--stroke-widths", type=_widths, default=[6.0, 14.0], metavar="W,...", help="stroke widths in 512-px units, alternated (default 6,14)")
     c.add_argument("--size", type=int, default=512)
@@ -113,20 +123,21 @@ def _default_sets(source: str) -> list[str]:
     return chosen or sorted(s for s in found if s not in RESERVED_SETS)
 
 
-def _catalog(args: argparse.Namespace, sets: list[str] | None):
+def _catalog(args: argparse.Namespace, sets: list[str] | None, *, evaluation: bool = False):
     from semlayer.data.catalog import load_catalog
 
     if sets is None:
         sets = _default_sets(args.source)
     return load_catalog(
-        args.source, sets=sets, cache_dir=args.norm_cache or None, jobs=args.jobs, progress=sys.stderr.isatty()
+        args.source, sets=sets, cache_dir=args.norm_cache or None, jobs=args.jobs, progress=sys.stderr.isatty(),
+        evaluation=evaluation,
     )
 
 
 def _cmd_fetch(args: argparse.Namespace) -> int:
     from semlayer.data.fetch import fetch_sets
 
-    for name, path in fetch_sets(args.sets, args.cache, force=args.force).items():
+    for name, path in fetch_sets(args.sets, args.cache, force=args.force, evaluation=args.evaluation).items():
         print(f"{name}: {path}")
     return 0
 
@@ -136,16 +147,22 @@ def _cmd_stats(args: argparse.Namespace) -> int:
 
     from semlayer.data.catalog import build_catalog, normalize_source
 
+    from semlayer.data.sources import RESERVED_SETS
+
     sets = args.sets if args.sets is not None else _default_sets(args.source)
-    results = normalize_source(args.source, sets=sets, cache_dir=args.norm_cache or None, jobs=args.jobs)
+    evaluation = bool(sets) and all(s in RESERVED_SETS for s in sets)  # counting only
+    results = normalize_source(
+        args.source, sets=sets, cache_dir=args.norm_cache or None, jobs=args.jobs, evaluation=evaluation
+    )
     entries = build_catalog(results)
     total = Counter(r.set for r in results)
     splits = Counter((e.icon.set, e.split) for e in entries)
-    print("| set | icons | kept (4-10 closed flat parts, deduplicated) | dev | tune | train |")
-    print("| --- | --- | --- | --- | --- | --- |")
+    print("| set | icons | kept (4-10 closed flat parts, deduplicated) | dev | tune | train | eval |")
+    print("| --- | --- | --- | --- | --- | --- | --- |")
     for s in sets:
         kept = sum(v for (ss, _), v in splits.items() if ss == s)
-        print(f"| {s} | {total[s]} | {kept} | {splits[(s, 'dev')]} | {splits[(s, 'tune')]} | {splits[(s, 'train')]} |")
+        counts = " | ".join(str(splits[(s, sp)]) for sp in ("dev", "tune", "train", "eval"))
+        print(f"| {s} | {total[s]} | {kept} | {counts} |")
     return 0
 
 
@@ -153,7 +170,7 @@ def _cmd_cases(args: argparse.Namespace) -> int:
     from semlayer.data.cases import CaseConfig, select_cases, write_cases
 
     start = time.perf_counter()
-    entries = _catalog(args, list(args.sets))
+    entries = _catalog(args, list(args.sets), evaluation=args.split == "eval")
     config = CaseConfig(size=args.size, padding=args.padding, min_occluded_parts=args.min_occluded, variants=args.variants)
     selection = select_cases(entries, quotas=args.sets, split=args.split, stroke_widths=args.stroke_widths, config=config)
     params = {

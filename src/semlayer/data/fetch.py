@@ -20,11 +20,14 @@ from pathlib import Path
 from semlayer.data.sources import check_not_reserved
 
 
-def fetch_sets(sets: Sequence[str], cache: str | Path, *, npm: str = "npm", force: bool = False) -> dict[str, Path]:
+def fetch_sets(
+    sets: Sequence[str], cache: str | Path, *, npm: str = "npm", force: bool = False, evaluation: bool = False
+) -> dict[str, Path]:
     """``npm pack`` each ``@iconify-json/<set>[@version]`` into ``cache`` and unpack it.
 
     Returns set -> path of its ``icons.json``. A set already unpacked is kept unless
-    ``force``. Raises ``ValueError`` for reserved sets or a missing npm, ``RuntimeError``
+    ``force``. Raises ``ValueError`` for reserved sets (with ``evaluation``: for the others;
+    keep the two in different caches) or a missing npm, ``RuntimeError``
     when npm fails.
     """
     cache = Path(cache)
@@ -33,7 +36,7 @@ def fetch_sets(sets: Sequence[str], cache: str | Path, *, npm: str = "npm", forc
     out: dict[str, Path] = {}
     for spec in sets:
         name, _, version = spec.partition("@")
-        check_not_reserved(name)
+        check_not_reserved(name, evaluation=evaluation)
         target = cache / name
         icons = target / "package" / "icons.json"
         if icons.is_file() and not force:

@@ -54,8 +54,16 @@ class IconSVG:
     info: SetInfo
 
 
-def check_not_reserved(set_name: str) -> None:
-    """Raise ``ValueError`` for the sets reserved for independent evaluation."""
+def check_not_reserved(set_name: str, *, evaluation: bool = False) -> None:
+    """Raise ``ValueError`` for the sets reserved for independent evaluation, unless
+    ``evaluation`` (building evaluation cases), which in turn admits only those sets."""
+    if evaluation:
+        if set_name not in RESERVED_SETS:
+            raise ValueError(
+                f"icon set {set_name!r} is a development set; evaluation cases come only from "
+                f"{', '.join(sorted(RESERVED_SETS))}"
+            )
+        return
     if set_name in RESERVED_SETS:
         raise ValueError(
             f"icon set {set_name!r} is reserved for independent evaluation; "
@@ -127,14 +135,15 @@ def read_set_info(icons_json: Path) -> SetInfo:
     )
 
 
-def iter_iconify(icons_json: str | Path) -> Iterator[IconSVG]:
-    """Every icon (aliases skipped) of an Iconify ``icons.json``, in name order."""
+def iter_iconify(icons_json: str | Path, *, evaluation: bool = False) -> Iterator[IconSVG]:
+    """Every icon (aliases skipped) of an Iconify ``icons.json``, in name order
+    (``evaluation``: see :func:`check_not_reserved`)."""
     path = Path(icons_json)
     data = json.loads(path.read_text("utf-8"))
     if "icons" not in data or "prefix" not in data:
         raise ValueError(f"{path}: not an Iconify icon set (needs 'prefix' and 'icons')")
     prefix = str(data["prefix"])
-    check_not_reserved(prefix)
+    check_not_reserved(prefix, evaluation=evaluation)
     info = read_set_info(path)
     default_w = float(data.get("width", 16))
     default_h = float(data.get("height", 16))
@@ -152,11 +161,11 @@ def iter_iconify(icons_json: str | Path) -> Iterator[IconSVG]:
         yield IconSVG(set=prefix, name=name, svg=svg, view_box=(left, top, w, h), info=info)
 
 
-def iter_svg_folder(folder: str | Path, *, set_name: str | None = None) -> Iterator[IconSVG]:
+def iter_svg_folder(folder: str | Path, *, set_name: str | None = None, evaluation: bool = False) -> Iterator[IconSVG]:
     """Every ``*.svg`` in ``folder`` (not recursive), in name order; licence unknown."""
     root = Path(folder)
     prefix = set_name or root.name
-    check_not_reserved(prefix)
+    check_not_reserved(prefix, evaluation=evaluation)
     info = SetInfo(prefix=prefix)
     for path in sorted(root.glob("*.svg")):
         text = path.read_text("utf-8")
@@ -179,15 +188,16 @@ def _view_box(text: str, path: Path) -> tuple[float, float, float, float]:
     raise ValueError(f"{path}: SVG has neither a viewBox nor a width and height")
 
 
-def iter_icons(source: str | Path, *, sets: list[str] | None = None) -> Iterator[IconSVG]:
+def iter_icons(source: str | Path, *, sets: list[str] | None = None, evaluation: bool = False) -> Iterator[IconSVG]:
     """Icons of every set under ``source`` (or only ``sets``), sets in name order.
 
-    Raises ``ValueError`` if a requested set is missing or reserved.
+    Raises ``ValueError`` if a requested set is missing or reserved (with ``evaluation``:
+    if it is not reserved).
     """
     found = find_icon_sets(source)
     if sets:
         for s in sets:
-            check_not_reserved(s)
+            check_not_reserved(s, evaluation=evaluation)
         missing = [s for s in sets if s not in found]
         if missing:
             raise ValueError(
@@ -196,10 +206,10 @@ def iter_icons(source: str | Path, *, sets: list[str] | None = None) -> Iterator
             )
         chosen = {s: found[s] for s in sets}
     else:
-        chosen = {s: p for s, p in found.items() if s not in RESERVED_SETS}
+        chosen = {s: p for s, p in found.items() if (s in RESERVED_SETS) == evaluation}
     for prefix in sorted(chosen):
         path = chosen[prefix]
         if path.is_dir():
-            yield from iter_svg_folder(path, set_name=prefix)
+            yield from iter_svg_folder(path, set_name=prefix, evaluation=evaluation)
         else:
-            yield from iter_iconify(path)
+            yield from iter_iconify(path, evaluation=evaluation)

@@ -85,8 +85,13 @@ class ClassicalCompleter:
     """Bars going under an occluder continue as deep as they stay hidden (see _extension)."""
     extension_depths: tuple[float, ...] = (0.25, 0.4)
     """Depths tried for such bars, in bar widths (the deepest that stays hidden wins)."""
-    hull_merge: bool = True
-    """Join fragments whose joint convex hull hides under upper parts (_hull_objects)."""
+    hull_merge: bool = False
+    """Join fragments whose joint convex hull hides under upper parts (_hull_objects). Off by
+    default: on the tuning cases it joined as many fragments of different objects as of one
+    (two lobes of a pepper either side of the middle one), and turning it off raised seg_miou
+    / seg_pq on ``cache/tune6`` from 94.2 / 89.3 to 94.6 / 89.6 and on ``cache/tune2`` from
+    91.4 / 86.0 to 91.6 / 86.2 (SVG input; PNG input: 94.5 / 89.9 to 94.3 / 89.7 and 90.6 /
+    84.9 to 91.0 / 85.3)."""
     hull_single: bool = False
     """Also complete single occluded parts to their convex hull where that stays hidden."""
     use_ellipse: bool = True

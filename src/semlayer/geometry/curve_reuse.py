@@ -1258,10 +1258,7 @@ def _try_continue(p: _Piece, q: _Piece, cand: Candidates, rp, arc, perimeter, w)
             back = _span(chain, closed, q.u0, p.u1, p.forward)
             if back is None or float(_lengths(back).sum()) > w + ring_way:
                 return None
-            segs = _span(chain, closed, p.u0, q.u1, p.forward)
-            if segs is None:
-                return None
-            return _Piece(p.chain, p.forward, p.i0, q.i1, p.u0, q.u1, segs, p.extended + q.extended)
+            return _joined(p, q, chain, closed)
     way = _span(chain, closed, p.u1, q.u0, p.forward)
     if way is not None:
         if float(_lengths(way).sum()) > CONTINUE_FACTOR * ring_way + w:
@@ -1276,9 +1273,19 @@ def _try_continue(p: _Piece, q: _Piece, cand: Candidates, rp, arc, perimeter, w)
         if not p.forward:
             whole = bz.reverse_chain(whole)
         return _Piece(p.chain, p.forward, p.i0, q.i1, 0.0, 0.0, whole, p.extended + q.extended)
+    return _joined(p, q, chain, closed)
+
+
+def _joined(p: _Piece, q: _Piece, chain: np.ndarray, closed: bool) -> _Piece | None:
+    """One piece from the start of ``p`` to the end of ``q`` on their candidate. On a closed
+    candidate the two may together run all round it, ``q`` ending just past where ``p``
+    began: the piece is then the whole candidate, uncut, not the sliver between."""
     segs = _span(chain, closed, p.u0, q.u1, p.forward)
     if segs is None:
         return None
+    if closed and float(_lengths(segs).sum()) < max(float(_lengths(p.segs).sum()), float(_lengths(q.segs).sum())):
+        whole = chain.copy() if p.forward else bz.reverse_chain(chain)
+        return _Piece(p.chain, p.forward, p.i0, q.i1, 0.0, 0.0, whole, p.extended + q.extended)
     return _Piece(p.chain, p.forward, p.i0, q.i1, p.u0, q.u1, segs, p.extended + q.extended)
 
 

@@ -210,22 +210,33 @@ def test_stroked_input_reuses_the_centre_lines_exactly():
     assert iou(dark(icon.to_svg()), dark(svg)) > 0.99
 
 
-def test_a_closed_input_curve_met_in_overlapping_stretches_comes_back_whole():
-    # A lucide-style camera (stroked, 24-unit view box): the lens ring is matched as a few
-    # overlapping contact stretches that together run all round it. Joined, they are the
-    # whole input circle, not the sliver between the first start and the last end.
-    svg = (
-        '<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 24 24" fill="none" stroke="#000" '
-        'stroke-width="2" stroke-linecap="round" stroke-linejoin="round">'
-        '<path d="M14.5 4h-5L7 7H4a2 2 0 0 0-2 2v9a2 2 0 0 0 2 2h16a2 2 0 0 0 2-2V9a2 2 0 0 0-2-2h-3l-2.5-3z"/>'
-        '<circle cx="12" cy="13" r="3"/></svg>'
-    )
+LUCIDE = (
+    '<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 24 24" fill="none" stroke="#000" '
+    'stroke-width="2" stroke-linecap="round" stroke-linejoin="round">{}</svg>'
+)
+
+
+@pytest.mark.parametrize(
+    "body, centre, radius",
+    [
+        # camera: the lens ring is met as overlapping stretches that together run all round
+        ('<path d="M14.5 4h-5L7 7H4a2 2 0 0 0-2 2v9a2 2 0 0 0 2 2h16a2 2 0 0 0 2-2V9a2 2 0 0 0-2-2h-3l-2.5-3z"/>'
+         '<circle cx="12" cy="13" r="3"/>', (12.0, 13.0), 3.0),
+        # user: the head is met as one stretch that ends just past where it began
+        ('<path d="M19 21v-2a4 4 0 0 0-4-4H9a4 4 0 0 0-4 4v2"/><circle cx="12" cy="7" r="4"/>', (12.0, 7.0), 4.0),
+    ],
+)
+def test_a_closed_input_curve_met_all_round_comes_back_whole(body, centre, radius):
+    # Stroked icons in a 24-unit view box (lucide style). However the contact stretches
+    # along a circle are cut, together they run all round it: the part is the whole input
+    # circle, not the sliver between where they start and end.
+    svg = LUCIDE.format(body)
     icon = decompose(svg.encode(), config=REUSE)
-    lens = min(icon.layers, key=lambda layer: layer.part.visible.sum()).path
-    (sub,) = lens.subpaths
-    assert len(sub) == 4
+    closed = [layer for layer in icon.layers if layer.part.kind == "closed"]
+    (sub,) = min(closed, key=lambda layer: layer.part.visible.sum()).path.subpaths
+    assert len(sub) == 4  # the input's four arcs
     pts = bz.evaluate(sub, np.linspace(0.0, 1.0, 9)).reshape(-1, 2)
-    np.testing.assert_allclose(np.hypot(pts[:, 0] - 12.0, pts[:, 1] - 13.0), 3.0, atol=2e-3)
+    np.testing.assert_allclose(np.hypot(pts[:, 0] - centre[0], pts[:, 1] - centre[1]), radius, atol=2e-3)
     canvas = make_canvas((0.0, 0.0, 24.0, 24.0), 512)
     out, want = (render_svg(x.encode(), canvas) >= 0.5 for x in (icon.to_svg(), svg))
     assert iou(out, want) > 0.98

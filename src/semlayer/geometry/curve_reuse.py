@@ -944,7 +944,13 @@ def reuse_ring(
     for k, (col, i0, i1) in enumerate(stretches):
         chain_id, forward = cols[col]
         p = _Piece(chain_id, forward, i0, i1, feet[2 * k], feet[2 * k + 1])
-        p.segs = _span(candidates.chains[chain_id], candidates.closed[chain_id], p.u0, p.u1, forward)
+        chain, closed = candidates.chains[chain_id], candidates.closed[chain_id]
+        p.segs = _span(chain, closed, p.u0, p.u1, forward)
+        if closed and p.segs is not None and float(_lengths(p.segs).sum()) < 0.5 * float(arc[i1] - arc[i0]):
+            # The stretch runs all round a closed candidate and ends just past where it
+            # began: it is the whole candidate, uncut, not the sliver between its ends.
+            p.u0 = p.u1 = 0.0
+            p.segs = chain.copy() if forward else bz.reverse_chain(chain)
         if p.segs is not None:
             pieces.append(p)
     if not pieces:

@@ -83,6 +83,29 @@ def test_thin_all_ink_part_is_found_by_its_width():
     assert iou(thin[0].mask, truth) > 0.8
 
 
+def test_dots_on_the_background_and_inside_a_face_are_parts_of_their_own():
+    # Dots (a zero-length stroke with round caps: a disk of one stroke width) are too small
+    # for open strokes; they must not be absorbed by the nearest shape across white.
+    face = '<rect x="80" y="80" width="250" height="250"/>'
+    inner = '<path d="M200 200h.01" fill="none"/>'
+    outer = '<path d="M420 420h.01" fill="none"/>'
+    parts, stack = run(drawing_of(face, inner, outer))
+    assert sorted(p.kind for p in parts) == ["closed", "thin", "thin"]
+    for dot in (inner, outer):
+        truth = painted_mask(dot)
+        part = max(stack, key=lambda p: iou(p.visible, truth))
+        assert part.kind == "thin" and iou(part.visible, truth) > 0.8
+    # and the whole pipeline draws them
+    from semlayer.pipeline import decompose
+    from semlayer.stages.rasterize import make_canvas, render_svg
+    from tests.conftest import svg_string
+
+    data = svg_string(face, inner, outer)
+    out = render_svg(decompose(data).to_svg().encode(), make_canvas((0, 0, 512, 512), 512)) >= 0.5
+    want = render_svg(data, make_canvas((0, 0, 512, 512), 512)) >= 0.5
+    assert iou(out, want) > 0.97
+
+
 def test_three_parts_in_a_stack():
     bottom = '<rect x="60" y="60" width="220" height="220"/>'
     middle = '<circle cx="280" cy="280" r="110"/>'

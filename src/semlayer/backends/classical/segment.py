@@ -139,6 +139,21 @@ class ClassicalSegmenter:
         seed_id[thin_labels > 0] = thin_labels[thin_labels > 0] + n_faces
         seed_id[open_labels > 0] = open_labels[open_labels > 0] + n_faces + n_thin
         kinds = ["closed"] * n_faces + ["thin"] * n_thin + ["open"] * n_open
+        # A separate piece of ink with one white region all round it and no seed (a dot or
+        # a short dash, on the background or inside a face) is a part of its own: its
+        # nearest seed lies across white and belongs to another shape.
+        if kinds:
+            blobs, n_blobs = ndimage.label(ink2, structure=np.ones((3, 3), bool))
+            seeded = set(np.unique(blobs[(seed_id > 0) & ink2]).tolist())
+            for sl, lab in zip(ndimage.find_objects(blobs), range(1, n_blobs + 1)):
+                if lab in seeded or sl is None:
+                    continue
+                win = tuple(slice(max(0, a.start - 2), a.stop + 2) for a in sl)
+                blob = blobs[win] == lab
+                ring = dilate(blob, 1.5) & ~blob & white[win]
+                if len(np.unique(faces[win][ring])) <= 1:
+                    seed_id[win][blob] = len(kinds) + 1
+                    kinds.append("thin")
         if not kinds:
             # Nothing but strokes around the background: each ink blob is one part.
             seed_id = _large_components(ink2, 1)

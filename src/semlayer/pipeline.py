@@ -80,6 +80,9 @@ def decompose(source: str | Path | bytes, *, config: PipelineConfig | None = Non
             Layer(part=part, order=k, path=vectorize(drawing, part, backend=vectorizer))
             for k, part in enumerate(stack)
         )
+        # Ink that no layer draws (a short stub on an outline, which segmentation gave to
+        # the shape it sticks out of) is drawn by that shape's path: nothing is dropped.
+        layers = _undrawn_ink_layers(drawing, layers, vectorizer)
 
     warnings = list(drawing.warnings)
     warnings.extend(_domain_warnings(drawing, visible))
@@ -93,6 +96,69 @@ def decompose(source: str | Path | bytes, *, config: PipelineConfig | None = Non
         warnings=tuple(warnings),
         visible_parts=tuple(visible),
     )
+
+
+UNDRAWN_MIN_AREA = 0.5
+"""Undrawn ink pieces need this many ``w**2`` pixels ..."""
+UNDRAWN_MIN_THICKNESS = 0.5
+"""... and this thickness in stroke widths (anti-aliasing slivers along edges have neither)."""
+
+
+def _undrawn_ink_layers(drawing, layers: tuple[Layer, ...], vectorizer) -> tuple[Layer, ...]:
+    """``layers`` with the pieces of the drawing's ink that rendering them leaves out drawn
+    too. Each piece goes to the part whose visible region holds most of it (segmentation
+    gave it that part: a tooth of a gear, a stub on an outline), as a centre-line ring of
+    that part's path (walked forth and back, so it adds no fill); a piece no part holds
+    becomes a part of its own, on top."""
+    import numpy as np
+    from scipy import ndimage
+
+    from semlayer.backends.classical.masks import dilate, erode
+    from semlayer.backends.vectorize import FitVectorizer
+    from semlayer.stages.rasterize import render_svg
+    from semlayer.types import AmodalPart, VectorPath
+
+    if not layers:
+        return layers
+    w = float(drawing.stroke_width)
+    probe = LayeredIcon(
+        canvas=drawing.canvas, stroke_width_user=w * drawing.canvas.scale, layers=layers, drawing=drawing,
+        timings={}, warnings=(), visible_parts=(),
+    )
+    drawn = render_svg(probe.to_svg().encode(), drawing.canvas) >= 0.5
+    if drawn.shape != drawing.ink.shape:
+        return layers
+    missing = drawing.ink & ~dilate(drawn, 1.0)
+    if np.count_nonzero(missing) < UNDRAWN_MIN_AREA * w * w:
+        return layers
+    core = erode(missing, UNDRAWN_MIN_THICKNESS * w / 2.0)
+    labels, n = ndimage.label(missing, structure=np.ones((3, 3), bool))
+    fit = FitVectorizer()
+    out = list(layers)
+    extra: list[Layer] = []
+    next_id = max(layer.part.id for layer in layers) + 1
+    for lab in range(1, n + 1):
+        piece = labels == lab
+        if np.count_nonzero(piece) < UNDRAWN_MIN_AREA * w * w or not (core & piece).any():
+            continue
+        overlap = [int(np.count_nonzero(layer.part.visible & piece)) for layer in out]
+        k = int(np.argmax(overlap))
+        if overlap[k] > 0:
+            ring = fit.vectorize(drawing, AmodalPart(id=-1, visible=piece, amodal=piece, kind="thin"))
+            owner = out[k]
+            stats = dict(owner.path.stats)
+            stats["undrawn_rings"] = stats.get("undrawn_rings", 0) + len(ring.subpaths)
+            stats["nodes"] = stats.get("nodes", 0) + ring.node_count
+            path = VectorPath(subpaths=owner.path.subpaths + ring.subpaths, closed=owner.path.closed, stats=stats)
+            part = replace(owner.part, amodal=owner.part.amodal | piece)
+            out[k] = Layer(part=part, order=owner.order, path=path)
+        else:
+            part = AmodalPart(
+                id=next_id, visible=piece, amodal=piece.copy(), kind="thin", fragments=(next_id,), method="undrawn ink"
+            )
+            extra.append(Layer(part=part, order=len(layers) + len(extra), path=vectorize(drawing, part, backend=vectorizer)))
+            next_id += 1
+    return tuple(out) + tuple(extra)
 
 
 def _domain_warnings(drawing, visible) -> list[str]:

@@ -283,3 +283,16 @@ def test_parts_without_outline_fall_back_and_options_are_checked(flat_icon):
     assert type(registry.create("vectorize", "reuse")).__name__ == "ReuseVectorizer"
     with pytest.raises(ValueError, match="unknown ReuseVectorizer options"):
         ReuseVectorizer(colour="red")
+
+
+def test_stubs_on_an_outline_are_drawn_by_the_part_they_stick_out_of():
+    # A gear (lucide style): four teeth one stroke width long on a circle. Too short for
+    # open strokes, segmentation gives them to the circle's part; its path draws them too.
+    svg = LUCIDE.format('<circle cx="12" cy="12" r="7"/><path d="M12 2v3M12 19v3M2 12h3M19 12h3"/>')
+    icon = decompose(svg.encode(), config=REUSE)
+    assert len(icon.layers) == 1
+    path = icon.layers[0].path
+    assert path.stats["undrawn_rings"] == 4
+    canvas = make_canvas((0.0, 0.0, 24.0, 24.0), 512)
+    out, want = (render_svg(x.encode(), canvas) >= 0.5 for x in (icon.to_svg(), svg))
+    assert iou(out, want) > 0.9  # 0.80 with the teeth left out

@@ -1,0 +1,88 @@
+"""A whole icon library through the default pipeline: failures, fidelity and time, no ground truth.
+
+Run: ``python benchmarks/library.py ICONS_JSON [--limit N] [--seed S] [--jobs J] [--worst K]``,
+for example on Iconify's lucide set (stroked, 24-unit icons), fetched with
+``semlayer data fetch --sets lucide --cache cache/smoke``::
+
+    python benchmarks/library.py cache/smoke/lucide/package/icons.json --limit 200
+
+Each icon (``currentColor`` drawn black) is decomposed from its SVG bytes, the layered output
+is rendered on the same canvas, and fidelity is the IoU of the two renderings' dark pixels
+(coverage >= 0.5). Printed: icons, failures (with their messages), fidelity mean / median
+and how many icons fall below 0.9 and 0.95, median seconds per icon (``jobs`` processes),
+and the ``worst`` icons by fidelity.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import random
+import statistics
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+
+
+def _one(task: tuple[str, str]) -> dict:
+    name, svg = task
+    from semlayer.pipeline import decompose
+    from semlayer.stages.rasterize import make_canvas, render_svg
+
+    data = svg.encode()
+    start = time.perf_counter()
+    try:
+        icon = decompose(data)
+    except Exception as exc:  # reported, not hidden
+        return {"name": name, "error": f"{type(exc).__name__}: {exc}"[:300]}
+    seconds = time.perf_counter() - start
+    canvas = make_canvas(icon.canvas.view_box, 512)
+    out = render_svg(icon.to_svg().encode(), canvas) >= 0.5
+    want = render_svg(data.replace(b"currentColor", b"#000"), canvas) >= 0.5
+    union = int((out | want).sum())
+    fidelity = int((out & want).sum()) / union if union else 1.0
+    return {"name": name, "fidelity": fidelity, "parts": len(icon.layers), "seconds": seconds}
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("icons_json", help="an Iconify icons.json")
+    ap.add_argument("--limit", type=int, default=0, help="a random sample of this many icons (0: all)")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--worst", type=int, default=10)
+    args = ap.parse_args(argv)
+    data = json.load(open(args.icons_json, encoding="utf-8"))
+    width, height = data.get("width", 16), data.get("height", 16)
+    names = sorted(data["icons"])
+    if args.limit:
+        random.Random(args.seed).shuffle(names)
+        names = sorted(names[: args.limit])
+    tasks = []
+    for name in names:
+        icon = data["icons"][name]
+        view = f'{icon.get("left", 0)} {icon.get("top", 0)} {icon.get("width", width)} {icon.get("height", height)}'
+        tasks.append((name, f'<svg xmlns="http://www.w3.org/2000/svg" viewBox="{view}">{icon["body"]}</svg>'))
+    if args.jobs > 1:
+        with ProcessPoolExecutor(args.jobs) as ex:
+            rows = list(ex.map(_one, tasks, chunksize=4))
+    else:
+        rows = [_one(t) for t in tasks]
+    ok = [r for r in rows if "fidelity" in r]
+    failed = [r for r in rows if "error" in r]
+    fid = [r["fidelity"] for r in ok]
+    print(
+        f"{len(rows)} icons, {len(failed)} failed; fidelity mean {statistics.fmean(fid):.4f}, median "
+        f"{statistics.median(fid):.4f}, below 0.9: {sum(f < 0.9 for f in fid)}, below 0.95: "
+        f"{sum(f < 0.95 for f in fid)}; median {statistics.median(r['seconds'] for r in ok):.3f} s per icon"
+        if ok else f"{len(rows)} icons, {len(failed)} failed"
+    )
+    for r in failed:
+        print(f"failed: {r['name']}: {r['error']}")
+    for r in sorted(ok, key=lambda r: r["fidelity"])[: args.worst]:
+        print(f"worst: {r['name']} fidelity {r['fidelity']:.3f}, {r['parts']} parts")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

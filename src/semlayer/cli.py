@@ -32,28 +32,48 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("-o", "--output", required=True, help="layered SVG to write ('-' for stdout)")
     d.add_argument("--json", metavar="FILE", help="write a JSON report of parts and timings")
     d.add_argument("--preview", metavar="FILE.png", help="write a preview sheet (PNG)")
-    d.add_argument(
+    _add_config_args(d)
+    b = sub.add_parser(
+        "batch",
+        help="many icons (files or folders) in, one layered SVG each into a folder",
+        description="Decompose every SVG, PNG and JPEG named or found in the named folders into "
+        "OUT_DIR (<name>.svg, folders keep their structure), with OUT_DIR/summary.json listing "
+        "each icon's status, parts, seconds and fidelity. A bad icon is reported and skipped; "
+        "exit 2 if any was bad, 1 on an internal error.",
+    )
+    b.add_argument("inputs", nargs="+", metavar="INPUT", help="SVG, PNG or JPEG files, or folders of them")
+    b.add_argument("-o", "--output", required=True, metavar="OUT_DIR", help="folder to write into (created)")
+    b.add_argument("--json", action="store_true", help="also write <name>.json reports")
+    b.add_argument("--preview", action="store_true", help="also write <name>.png preview sheets")
+    b.add_argument("-r", "--recursive", action="store_true", help="look into subfolders of folder inputs")
+    b.add_argument("-j", "--jobs", type=int, default=1, metavar="N", help="processes (0: one per core; default 1)")
+    b.add_argument("--skip-existing", action="store_true", help="leave out icons whose outputs exist (resume a run)")
+    _add_config_args(b)
+    sub.add_parser("backends", help="list the registered backends of every stage")
+    for name, (_, help_text) in _EXTERNAL.items():
+        sub.add_parser(name, help=help_text, add_help=False)
+    return parser
+
+
+def _add_config_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
         "--backend",
         action="append",
         default=[],
         metavar="STAGE=NAME",
         help=f"backend of a stage ({', '.join(STAGES)}); repeatable, e.g. --backend segment=diffusion",
     )
-    d.add_argument(
+    p.add_argument(
         "--option",
         action="append",
         default=[],
         metavar="STAGE.KEY=VALUE",
         help="backend option, e.g. --option segment.weights=/models/seg (VALUE parsed as JSON if it can be)",
     )
-    d.add_argument("--order", choices=("weighted", "paper"), help="ILP objective for the layer order")
-    d.add_argument("--stroke-width", type=float, metavar="PX", help="stroke width in pixels of the 512 px silhouette (default: measured)")
-    d.add_argument("--size", type=int, metavar="PX", help="silhouette size on the long side (default 512)")
-    d.add_argument("-q", "--quiet", action="store_true", help="do not print warnings")
-    sub.add_parser("backends", help="list the registered backends of every stage")
-    for name, (_, help_text) in _EXTERNAL.items():
-        sub.add_parser(name, help=help_text, add_help=False)
-    return parser
+    p.add_argument("--order", choices=("weighted", "paper"), help="ILP objective for the layer order")
+    p.add_argument("--stroke-width", type=float, metavar="PX", help="stroke width in pixels of the 512 px silhouette (default: measured)")
+    p.add_argument("--size", type=int, metavar="PX", help="silhouette size on the long side (default 512)")
+    p.add_argument("-q", "--quiet", action="store_true", help="do not print warnings")
 
 
 def _config_from_args(args: argparse.Namespace):
@@ -125,6 +145,17 @@ def _decompose(args: argparse.Namespace) -> int:
     return 0
 
 
+def _batch(args: argparse.Namespace) -> int:
+    from semlayer.batch import Outputs, run_batch
+
+    cfg = _config_from_args(args)
+    outputs = Outputs(folder=args.output, json=args.json, preview=args.preview)
+    return run_batch(
+        args.inputs, outputs, cfg, jobs=args.jobs, recursive=args.recursive,
+        skip_existing=args.skip_existing, quiet=args.quiet,
+    )
+
+
 def _list_backends() -> int:
     from semlayer import registry
 
@@ -146,6 +177,8 @@ def main(argv: list[str] | None = None) -> int:
             return int(exc.code or 0)
         if args.command == "decompose":
             return _decompose(args)
+        if args.command == "batch":
+            return _batch(args)
         if args.command == "backends":
             return _list_backends()
         parser.print_help()

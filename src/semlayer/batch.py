@@ -1,0 +1,291 @@
+"""Many icons in one call: ``semlayer batch INPUT... -o OUT_DIR``.
+
+For icon libraries: every SVG, PNG or JPEG named (or found in a named folder, ``--recursive``
+for its subfolders) is decomposed with one configuration, in ``jobs`` processes, and written
+to ``OUT_DIR`` as ``<name>.svg`` (folders keep their subfolder structure), with
+``<name>.json`` and ``<name>.png`` when asked. One bad icon does not stop the others: it is
+reported, and nothing is written for it. ``OUT_DIR/summary.json`` lists every icon with its
+status, part count, seconds and fidelity (IoU of the rendered output's ink and the input's
+ink at the pipeline's resolution), so icons that need a look are easy to find.
+
+Exit code: 0 when every icon went through, 2 when some input was bad (the others are still
+written), 1 when some icon hit an internal error.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import statistics
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+
+from semlayer.config import PipelineConfig
+from semlayer.errors import InputError, SemlayerError
+
+SUFFIXES = (".svg", ".png", ".jpg", ".jpeg")
+SUMMARY = "summary.json"
+LOW_FIDELITY = 0.9
+"""Icons whose output reproduces less than this share of the input's ink are listed apart."""
+
+
+@dataclass(frozen=True)
+class Task:
+    source: str
+    """The input file."""
+    name: str
+    """Output path relative to the output folder, without suffix (``sub/icon``)."""
+
+
+@dataclass(frozen=True)
+class Outputs:
+    folder: str
+    json: bool = False
+    preview: bool = False
+
+
+def collect(inputs: list[str], *, recursive: bool = False, exclude: str | None = None) -> list[Task]:
+    """The icons to decompose, each with the name its outputs get. Files in a folder
+    under ``exclude`` (the output folder: an earlier run's outputs) are left out. Raises
+    :class:`InputError` for a missing input, a folder without icons, or two inputs whose
+    outputs would share a name (``a.svg`` and ``a.png`` in one folder)."""
+    skip = Path(exclude).resolve() if exclude else None
+    tasks: list[Task] = []
+    for item in inputs:
+        path = Path(item)
+        if path.is_dir():
+            inner = skip if skip is not None and skip != path.resolve() else None
+            pattern = "**/*" if recursive else "*"
+            found = sorted(
+                p
+                for p in path.glob(pattern)
+                if p.is_file()
+                and p.suffix.lower() in SUFFIXES
+                and not p.name.startswith(".")
+                and not (inner is not None and p.resolve().is_relative_to(inner))
+            )
+            if not found:
+                where = f"{item} or its subfolders" if recursive else item
+                raise InputError(f"no SVG, PNG or JPEG files in {where}")
+            tasks.extend(Task(str(p), p.relative_to(path).with_suffix("").as_posix()) for p in found)
+        elif path.is_file():
+            tasks.append(Task(str(path), path.with_suffix("").name))
+        elif item == "-":
+            raise InputError("batch reads files and folders, not stdin (use 'semlayer decompose -')")
+        else:
+            raise InputError(f"no such file or folder: {item}")
+    seen: dict[str, str] = {}
+    for t in tasks:
+        key = t.name.lower()  # case-insensitive file systems would clash too
+        if key in seen:
+            raise InputError(f"{seen[key]} and {t.source} would both write {t.name}.svg; rename one")
+        seen[key] = t.source
+    return tasks
+
+
+def output_paths(task: Task, outputs: Outputs) -> list[Path]:
+    base = Path(outputs.folder) / task.name
+    paths = [base.with_name(base.name + ".svg")]
+    if outputs.json:
+        paths.append(base.with_name(base.name + ".json"))
+    if outputs.preview:
+        paths.append(base.with_name(base.name + ".png"))
+    return paths
+
+
+def check_outputs(tasks: list[Task], outputs: Outputs) -> None:
+    """Refuse, before any work, an output that would overwrite an input."""
+    sources = {}
+    for t in tasks:
+        try:
+            sources[Path(t.source).resolve()] = t.source
+        except OSError:
+            continue
+    folder = Path(outputs.folder)
+    if folder.exists() and not folder.is_dir():
+        raise InputError(f"output {outputs.folder} exists and is not a folder")
+    summary = (folder / SUMMARY).resolve()
+    if summary in sources:
+        raise InputError(f"refusing to overwrite the input file {sources[summary]}")
+    for t in tasks:
+        for p in output_paths(t, outputs):
+            resolved = p.resolve()
+            if resolved in sources:
+                raise InputError(f"refusing to overwrite the input file {sources[resolved]} (choose another output folder)")
+
+
+def fidelity(icon) -> float:
+    """IoU of the ink of the rendered layered output and of the input's silhouette."""
+    import numpy as np
+
+    from semlayer.stages.rasterize import render_svg
+
+    ink = icon.drawing.ink
+    drawn = render_svg(icon.to_svg().encode(), icon.drawing.canvas) >= 0.5
+    if drawn.shape != ink.shape:
+        return 0.0
+    union = int(np.count_nonzero(drawn | ink))
+    return int(np.count_nonzero(drawn & ink)) / union if union else 1.0
+
+
+def run_one(task: Task, outputs: Outputs, config: PipelineConfig) -> dict:
+    """Decompose one icon and write its outputs (each atomically, all computed first).
+    Never raises for a bad icon: the result's ``status`` says what happened."""
+    from semlayer.io.atomic import write_atomic
+    from semlayer.pipeline import decompose
+
+    result: dict = {"input": task.source, "output": f"{task.name}.svg"}
+    start = time.perf_counter()
+    try:
+        icon = decompose(task.source, config=config)
+        svg = icon.to_svg()
+        files = [svg]
+        if outputs.json:
+            files.append(json.dumps(icon.to_report(), indent=2) + "\n")
+        if outputs.preview:
+            from semlayer.preview import preview_png
+
+            files.append(preview_png(icon))
+        score = fidelity(icon)
+        paths = output_paths(task, outputs)
+        paths[0].parent.mkdir(parents=True, exist_ok=True)
+        for path, data in zip(paths, files):
+            write_atomic(path, data)
+    except (InputError, SemlayerError) as exc:
+        result.update(status="bad input", message=str(exc))
+        return result
+    except MemoryError:
+        result.update(status="error", message="out of memory")
+        return result
+    except Exception as exc:  # noqa: BLE001 - reported per icon, the batch goes on
+        if os.environ.get("SEMLAYER_DEBUG"):
+            raise
+        result.update(status="error", message=f"{type(exc).__name__}: {exc}")
+        return result
+    result.update(
+        status="ok",
+        parts=len(icon.layers),
+        seconds=round(time.perf_counter() - start, 4),
+        fidelity=round(score, 4),
+        warnings=list(icon.warnings),
+    )
+    return result
+
+
+def _run_task(args: tuple[Task, Outputs, PipelineConfig]) -> dict:
+    return run_one(*args)
+
+
+def _earlier_items(done: list[Task], outputs: Outputs) -> list[dict]:
+    """Summary items of icons a resumed run leaves out: the earlier run's, where its
+    summary has them, else a bare ``exists`` item."""
+    old: dict[str, dict] = {}
+    try:
+        with open(Path(outputs.folder) / SUMMARY, encoding="utf-8") as fh:
+            for item in json.load(fh).get("items", []):
+                old[item["output"]] = item
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+        pass
+    items = []
+    for t in done:
+        item = old.get(f"{t.name}.svg")
+        items.append(item if item is not None else {"input": t.source, "output": f"{t.name}.svg", "status": "exists"})
+    return items
+
+
+def summarize(results: list[dict], skipped: int, wall: float) -> dict:
+    """``results``: every icon's item (those of a resumed run's earlier icons first);
+    ``skipped``: how many of them this run left out."""
+    ok = [r for r in results if r["status"] == "ok"]
+    scores = [r["fidelity"] for r in ok if "fidelity" in r]
+    return {
+        "icons": len(results),
+        "ok": len(ok),
+        "bad_input": sum(r["status"] == "bad input" for r in results),
+        "errors": sum(r["status"] == "error" for r in results),
+        "skipped_existing": skipped,
+        "fidelity_mean": round(statistics.fmean(scores), 4) if scores else None,
+        "fidelity_min": min(scores) if scores else None,
+        "low_fidelity": [r["output"] for r in ok if r.get("fidelity", 1.0) < LOW_FIDELITY],
+        "seconds_median": round(statistics.median(r["seconds"] for r in ok if "seconds" in r), 4) if scores else None,
+        "wall_seconds": round(wall, 2),
+        "items": results,
+    }
+
+
+def run_batch(
+    inputs: list[str],
+    outputs: Outputs,
+    config: PipelineConfig,
+    *,
+    jobs: int = 1,
+    recursive: bool = False,
+    skip_existing: bool = False,
+    quiet: bool = False,
+    progress=None,
+) -> int:
+    """Decompose every icon of ``inputs`` into ``outputs.folder``; returns the exit code."""
+    from semlayer.io.atomic import write_atomic
+
+    if jobs < 0:
+        raise InputError("--jobs must be 0 (one per core) or more")
+    tasks = collect(inputs, recursive=recursive, exclude=outputs.folder)
+    check_outputs(tasks, outputs)
+    Path(outputs.folder).mkdir(parents=True, exist_ok=True)
+    earlier: list[dict] = []
+    if skip_existing:
+        todo = [t for t in tasks if not all(p.exists() for p in output_paths(t, outputs))]
+        earlier = _earlier_items([t for t in tasks if t not in todo], outputs)
+        tasks = todo
+    skipped = len(earlier)
+    if jobs <= 0:
+        jobs = os.cpu_count() or 1
+    start = time.perf_counter()
+    results: list[dict] = []
+    work = [(t, outputs, config) for t in tasks]
+    if jobs > 1 and len(work) > 1:
+        with ProcessPoolExecutor(min(jobs, len(work))) as pool:
+            try:
+                for r in pool.map(_run_task, work, chunksize=1):
+                    results.append(r)
+                    _report(r, quiet, progress)
+            except BaseException:
+                pool.shutdown(wait=False, cancel_futures=True)
+                raise
+    else:
+        for w in work:
+            r = _run_task(w)
+            results.append(r)
+            _report(r, quiet, progress)
+    summary = summarize(earlier + results, skipped, time.perf_counter() - start)
+    write_atomic(Path(outputs.folder) / SUMMARY, json.dumps(summary, indent=2) + "\n")
+    bad = sum(r["status"] == "bad input" for r in results)
+    errors = sum(r["status"] == "error" for r in results)
+    line = (
+        f"semlayer: {len(results) - bad - errors} of {len(results)} icons decomposed into {outputs.folder}"
+        + (f", {bad} bad input" if bad else "")
+        + (f", {errors} internal errors" if errors else "")
+        + (f", {skipped} already done" if skipped else "")
+        + (f"; {len(summary['low_fidelity'])} below {LOW_FIDELITY:.0%} fidelity" if summary["low_fidelity"] else "")
+        + f" (see {Path(outputs.folder) / SUMMARY})"
+    )
+    print(line, file=sys.stderr)
+    if errors:
+        return 1
+    return 2 if bad else 0
+
+
+def _report(result: dict, quiet: bool, progress) -> None:
+    if progress is not None:
+        progress(result)
+    if result["status"] != "ok":
+        message = result["message"]
+        if result["input"] not in message:
+            message = f"{result['input']}: {message}"
+        print(f"semlayer: error: {message}", file=sys.stderr)
+    elif not quiet:
+        for w in result.get("warnings", ()):
+            print(f"semlayer: warning: {result['input']}: {w}", file=sys.stderr)

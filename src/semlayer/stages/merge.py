@@ -17,7 +17,11 @@ def iou(a: np.ndarray, b: np.ndarray) -> float:
 
 
 def merge_fragments(
-    parts: Sequence[AmodalPart], *, iou_threshold: float = 0.7, min_contact: int = 8
+    parts: Sequence[AmodalPart],
+    *,
+    iou_threshold: float = 0.7,
+    min_contact: int = 8,
+    min_stack_evidence: int = 64,
 ) -> list[AmodalPart]:
     """Merge every pair of parts whose amodal IoU exceeds ``iou_threshold``, transitively.
 
@@ -26,7 +30,10 @@ def merge_fragments(
     parts whose visible masks touch along more than ``min_contact`` pixels: the fragments
     of one object are seen apart, with an occluder between them, while two visible regions
     that share a boundary are two parts (nested shapes and stacked stripes have a high
-    amodal IoU too, and merging them loses a layer).
+    amodal IoU too, and merging them loses a layer). Nor are two parts that lie on both
+    sides of a third: one completed under it (more than ``min_stack_evidence`` of its added
+    area lies under the third part's visible area) while the third is completed under the
+    other.
 
     >>> import numpy as np
     >>> a = np.zeros((4, 4), bool); a[:, :3] = True
@@ -45,14 +52,36 @@ def merge_fragments(
         return i
 
     boxes = [_bbox(p.amodal) for p in parts]
+    hidden = [p.amodal & ~p.visible for p in parts]
+    under_cache: dict[tuple[int, int], bool] = {}
+
+    def under(a: int, b: int) -> bool:
+        """Part a's completed (hidden) area lies under part b's visible area: b is above a."""
+        key = (a, b)
+        if key not in under_cache:
+            under_cache[key] = _boxes_overlap(boxes[a], boxes[b]) and int(
+                np.count_nonzero(hidden[a] & parts[b].visible)
+            ) > min_stack_evidence
+        return under_cache[key]
+
     for i in range(n):
         for j in range(i + 1, n):
             if parts[i].kind != parts[j].kind or not _boxes_overlap(boxes[i], boxes[j]):
                 continue
-            if iou(parts[i].amodal, parts[j].amodal) > iou_threshold and not _touch(
+            if iou(parts[i].amodal, parts[j].amodal) <= iou_threshold or _touch(
                 parts[i].visible, parts[j].visible, min_contact
             ):
-                group[find(j)] = find(i)
+                continue
+            # One fragment completed under a third part that is itself completed under the
+            # other fragment: the two lie on both sides of it, so they are not one object
+            # (merged, the part would hide the third part's visible outline).
+            if any(
+                (under(i, k) and under(k, j)) or (under(j, k) and under(k, i))
+                for k in range(n)
+                if k != i and k != j
+            ):
+                continue
+            group[find(j)] = find(i)
     members: dict[int, list[int]] = {}
     for i in range(n):
         members.setdefault(find(i), []).append(i)

@@ -144,12 +144,20 @@ def _undrawn_ink_layers(drawing, layers: tuple[Layer, ...], vectorizer) -> tuple
         overlap = [int(np.count_nonzero(layer.part.visible & piece)) for layer in out]
         k = int(np.argmax(overlap))
         if overlap[k] > 0:
-            ring = fit.vectorize(drawing, AmodalPart(id=-1, visible=piece, amodal=piece, kind="thin"))
             owner = out[k]
+            if owner.path.filled:  # an all-ink part drawn by its fill: add the piece's outline
+                ring = fit.vectorize(drawing, AmodalPart(id=-1, visible=piece, amodal=piece, kind="thin"))
+                if not ring.filled:
+                    continue
+            else:
+                ring = fit.ink_rings(drawing, piece)
             stats = dict(owner.path.stats)
             stats["undrawn_rings"] = stats.get("undrawn_rings", 0) + len(ring.subpaths)
             stats["nodes"] = stats.get("nodes", 0) + ring.node_count
-            path = VectorPath(subpaths=owner.path.subpaths + ring.subpaths, closed=owner.path.closed, stats=stats)
+            path = VectorPath(
+                subpaths=owner.path.subpaths + ring.subpaths, closed=owner.path.closed, stats=stats,
+                filled=owner.path.filled,
+            )
             part = replace(owner.part, amodal=owner.part.amodal | piece)
             out[k] = Layer(part=part, order=owner.order, path=path)
         else:

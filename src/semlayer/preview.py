@@ -103,7 +103,8 @@ def preview_png(icon: LayeredIcon) -> bytes:
         path = skia_path(layer.path)
         if layer.path.closed:
             canvas.drawPath(path, skia.Paint(AntiAlias=True, Color=_colour(k, 90)))
-        canvas.drawPath(path, stroke)
+        if not layer.path.filled:
+            canvas.drawPath(path, stroke)
     canvas.restore()
 
     # 4. Exploded stack: each layer on a tilted plane, lifted by its order.
@@ -132,9 +133,12 @@ def preview_png(icon: LayeredIcon) -> bytes:
         canvas.scale(scale * small, scale * small)
         canvas.translate(-ox - drawing.canvas.scale * w / 2, -oy - drawing.canvas.scale * h / 2)
         path = skia_path(layer.path)
-        if layer.path.closed:
-            canvas.drawPath(path, skia.Paint(AntiAlias=True, Color=_colour(k, 235)))
-        canvas.drawPath(path, full)
+        if layer.path.filled:
+            canvas.drawPath(path, skia.Paint(AntiAlias=True, Color=skia.ColorBLACK))
+        else:
+            if layer.path.closed:
+                canvas.drawPath(path, skia.Paint(AntiAlias=True, Color=_colour(k, 235)))
+            canvas.drawPath(path, full)
         canvas.restore()
     canvas.restore()
     del x0, y0

@@ -137,6 +137,10 @@ class VectorPath:
     closed: bool = True
     stats: dict = field(default_factory=dict)
     """Per-part vectorization facts (node counts, reused-curve share, bridges ...)."""
+    filled: bool = False
+    """The subpaths are the exact outline of an all-ink part, painted by a black fill and
+    no stroke (a solid blob or bar, a dot: a stroke of the drawing's width would round
+    off or overshoot it)."""
 
     @property
     def node_count(self) -> int:

@@ -138,3 +138,37 @@ def test_completion_only_grows_under_upper_parts(circle_behind_square):
     covered = np.logical_or.reduce([p.mask for p in parts])
     for p in stack:
         assert not (p.amodal & ~covered).any()
+
+
+SOLID_GLYPHS = {
+    # Four filled squares: no strokes at all.
+    "squares": '<path fill="#000" d="M60 60h160v160H60zM292 60h160v160H292zM60 292h160v160H60zM292 292h160v160H292z"/>',
+    # A disc with a square cut out of it.
+    "disc with a hole": '<path fill="#000" fill-rule="evenodd" d="M256 56a200 200 0 1 0 0.01 0zM196 196h120v120H196z"/>',
+    # A line drawing with one solid black part (a pupil, a dark claw).
+    "solid part in line art": '<circle cx="256" cy="256" r="180" fill="none" stroke="#000" stroke-width="6"/>'
+    '<ellipse cx="256" cy="256" rx="70" ry="45" fill="#000"/>',
+}
+
+
+@pytest.mark.parametrize("name", sorted(SOLID_GLYPHS))
+def test_solid_ink_is_drawn_solid(name):
+    """All-ink regions many stroke widths thick (solid glyphs, filled icon variants, solid
+    parts of line art) come out as parts painted by their filled outline, so the layered
+    SVG still looks like the input."""
+    from semlayer.pipeline import decompose
+    from semlayer.stages.rasterize import make_canvas, render_svg
+
+    data = (
+        b'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 512 512">' + SOLID_GLYPHS[name].encode() + b"</svg>"
+    )
+    icon = decompose(data)
+    canvas = make_canvas((0, 0, 512, 512), 512)
+    out = render_svg(icon.to_svg().encode(), canvas) >= 0.5
+    want = render_svg(data, canvas) >= 0.5
+    assert iou(out, want) > 0.98
+    filled = [layer for layer in icon.layers if layer.path.filled]
+    assert filled and all(layer.part.kind == "thin" for layer in filled)
+    assert 'stroke="none"' in icon.to_svg()
+    if name == "squares":
+        assert len(filled) == 4

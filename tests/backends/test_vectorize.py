@@ -71,6 +71,8 @@ def render(vp: VectorPath, drawing: Drawing) -> np.ndarray:
             sk.cubicTo(*seg[1], *seg[2], *seg[3])
         if vp.closed:
             sk.close()
+    if vp.filled:  # an all-ink outline: painted by its fill alone
+        return _draw(sk, fill=True, stroke=None, size=drawing.canvas.width)
     return _draw(sk, fill=vp.closed, stroke=drawing.stroke_width, size=drawing.canvas.width)
 
 
@@ -197,7 +199,7 @@ def test_ring_gives_an_outer_subpath_and_a_hole():
     assert iou(render(vp, d), painted) > 0.98
 
 
-def test_thin_part_becomes_a_ring_along_its_centre_line():
+def test_thin_part_is_its_filled_ink_outline():
     # A closed part so thin that it is all ink: a short bar as wide as the stroke.
     line = skia.Path()
     line.moveTo(40, 90)
@@ -206,7 +208,41 @@ def test_thin_part_becomes_a_ring_along_its_centre_line():
     d = make_drawing()
     vp = FitVectorizer().vectorize(d, part(painted, kind="thin"))
     check_well_formed(vp)
-    assert vp.closed and vp.stats["thin_rings"] >= 1
+    assert vp.closed and vp.filled and vp.stats["source"] == "ink outline"
+    assert iou(render(vp, d), painted) > 0.94  # a 6 px bar: a pixel off is 15 % of its width
+    (sub,) = pixel_subpaths(vp, d)
+    # The outline is the ink's own edge (not a centre line half a stroke inside it).
+    cols = np.flatnonzero(painted.any(axis=0))
+    xs = sub[:, [0, 3]].reshape(-1, 2)[:, 0]
+    assert xs.max() - xs.min() == pytest.approx(cols.max() + 1 - cols.min(), abs=2.0)
+
+
+def test_solid_blob_with_a_hole_keeps_the_hole():
+    # All ink, many stroke widths thick (a solid glyph's ring): a stroked centre line
+    # could not paint it; its outline and its hole, filled, do.
+    blob = skia.Path()
+    blob.addCircle(100, 100, 70)
+    blob.addCircle(100, 100, 25)
+    blob.setFillType(skia.PathFillType.kEvenOdd)
+    painted = _draw(blob, fill=True, stroke=None)
+    d = make_drawing()
+    vp = FitVectorizer().vectorize(d, part(painted, kind="thin"))
+    check_well_formed(vp)
+    assert vp.filled and len(vp.subpaths) == 2
+    drawn = render(vp, d)
+    assert iou(drawn, painted) > 0.98
+    assert not drawn[100, 100]
+
+
+def test_ink_rings_are_centre_lines_that_enclose_nothing():
+    line = skia.Path()
+    line.moveTo(40, 90)
+    line.lineTo(160, 110)
+    _, painted = masks(line, open_stroke=True)
+    d = make_drawing()
+    vp = FitVectorizer().ink_rings(d, painted)
+    check_well_formed(vp)
+    assert vp.closed and not vp.filled and vp.stats["thin_rings"] >= 1
     assert iou(render(vp, d), painted) > 0.95
     (sub,) = pixel_subpaths(vp, d)
     assert sub[:, [0, 3]].reshape(-1, 2)[:, 0].min() == pytest.approx(40, abs=0.8)

@@ -24,6 +24,14 @@ def test_stroke_width_of_a_bar():
     assert estimate_stroke_width(ink, ink.astype(np.float32)) == pytest.approx(6.0, abs=0.01)
 
 
+def test_a_solid_glyph_without_strokes_gets_a_small_default_width():
+    # No cross-section of the ink ends within 80 px: not a stroke width of the blobs' size.
+    ink = np.zeros((512, 512), bool)
+    ink[50:250, 50:250] = True
+    ink[300:480, 280:470] = True
+    assert estimate_stroke_width(ink, ink.astype(np.float32)) == pytest.approx(512 / 64)
+
+
 def test_canvas_keeps_aspect_and_maps_to_user_units():
     canvas = make_canvas((10.0, 20.0, 24.0, 12.0), 512)
     assert (canvas.width, canvas.height) == (512, 256)

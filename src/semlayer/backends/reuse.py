@@ -239,4 +239,4 @@ class ReuseVectorizer:
         if self.compare_potrace and stats.get("potrace_nodes") is None:
             shape = part.shape
             stats["potrace_nodes"] = potrace_node_count(shape) if shape is not None and shape.any() else None
-        return VectorPath(subpaths=path.subpaths, closed=path.closed, stats=stats)
+        return VectorPath(subpaths=path.subpaths, closed=path.closed, stats=stats, filled=path.filled)

@@ -240,6 +240,16 @@ class FitVectorizer:
             subpaths, origin = self._open_part(part.amodal, w, stats)
             source = "centre line"
             shape_for_potrace = None
+        elif part.kind == "thin" and (filled := self._ink_outline(part.amodal, stats)) is not None:
+            closed = True
+            subpaths, origin = filled
+            source = "ink outline"
+            shape_for_potrace = part.amodal
+            user = tuple(_to_user(s, drawing, origin) for s in subpaths)
+            stats.update(nodes=int(sum(len(s) for s in user)), subpaths=len(user), source=source)
+            if self.compare_potrace:
+                stats["potrace_nodes"] = potrace_node_count(shape_for_potrace)
+            return VectorPath(subpaths=user, closed=True, stats=stats, filled=True)
         else:
             closed = True
             subpaths, origin, shape_for_potrace = self._closed_part(part, w, stats)
@@ -251,6 +261,35 @@ class FitVectorizer:
         if self.compare_potrace and shape_for_potrace is not None:
             stats["potrace_nodes"] = potrace_node_count(shape_for_potrace)
         return VectorPath(subpaths=user, closed=closed, stats=stats)
+
+    def ink_rings(self, drawing: Drawing, mask: np.ndarray) -> VectorPath:
+        """Closed centre-line rings (walked forth and back: they enclose no area) that,
+        stroked with the drawing's width, paint the all-ink region ``mask``; for drawing a
+        piece of ink as part of another part's stroked path."""
+        piece = AmodalPart(id=-1, visible=mask, amodal=mask, kind="thin")
+        _check_part(drawing, piece)
+        w = float(drawing.stroke_width)
+        stats: dict[str, Any] = {"backend": "fit", "potrace_nodes": None, "thin_rings": 0, "corners": 0}
+        subpaths, origin, _ = self._closed_part(piece, w, stats)
+        user = tuple(_to_user(s, drawing, origin) for s in subpaths)
+        stats.update(nodes=int(sum(len(s) for s in user)), subpaths=len(user), source="amodal")
+        return VectorPath(subpaths=user, closed=True, stats=stats)
+
+    # -- all-ink parts -----------------------------------------------------------------
+    def _ink_outline(self, painted: np.ndarray, stats: dict) -> tuple[list[np.ndarray], np.ndarray] | None:
+        """The fitted boundary rings (outer rings and holes) of an all-ink region, or
+        ``None`` when it has no ring of :attr:`min_area` (a speck)."""
+        box = _crop_box(painted, CROP_MARGIN)
+        if box is None:
+            return None
+        rs, cs = box
+        origin = np.array([cs.start, rs.start], dtype=np.float64)
+        subpaths = []
+        for contour in mask_contours(painted[rs, cs], min_area=self.min_area):
+            chain = self._fit_contour(contour, stats)
+            if chain is not None:
+                subpaths.append(chain)
+        return (subpaths, origin) if subpaths else None
 
     # -- closed parts ------------------------------------------------------------------
     def _closed_part(self, part: AmodalPart, w: float, stats: dict) -> tuple[list[np.ndarray], np.ndarray, np.ndarray | None]:
@@ -637,12 +676,18 @@ class PotraceVectorizer:
             path = self._fallback.vectorize(drawing, part)
             return VectorPath(path.subpaths, path.closed, {**path.stats, "backend": "potrace (fit fallback)"})
         w = float(drawing.stroke_width)
-        shape = part.shape if part.shape is not None else shape_from_painted(part.amodal, w)
+        filled = part.kind == "thin"  # all ink: potrace's outline of the ink itself, filled
+        if filled:
+            shape = part.amodal
+        else:
+            shape = part.shape if part.shape is not None else shape_from_painted(part.amodal, w)
         chains = _potrace_chains(shape) if shape.any() else []
         if not chains:
             path = self._fallback.vectorize(drawing, part)
-            return VectorPath(path.subpaths, path.closed, {**path.stats, "backend": "potrace (fit fallback)"})
+            return VectorPath(
+                path.subpaths, path.closed, {**path.stats, "backend": "potrace (fit fallback)"}, filled=path.filled
+            )
         user = tuple(_to_user(c, drawing, np.zeros(2)) for c in chains)
         nodes = int(sum(len(c) for c in user))
         stats = {"backend": "potrace", "nodes": nodes, "potrace_nodes": nodes, "subpaths": len(user)}
-        return VectorPath(subpaths=user, closed=True, stats=stats)
+        return VectorPath(subpaths=user, closed=True, stats=stats, filled=filled)

@@ -77,8 +77,20 @@ def layered_svg(icon: LayeredIcon, *, decimals: int | None = None) -> str:
     ]
     for layer in icon.layers:
         d = path_data(layer.path, decimals)
-        fill = "#fff" if layer.path.closed else "none"
         rule = ' fill-rule="evenodd"' if len(layer.path.subpaths) > 1 else ""
+        if layer.path.filled:
+            # An all-ink part given by its exact outline: painted by its fill alone.
+            lines.append(
+                f'  <path data-part="{layer.part.id}" data-kind={quoteattr(layer.part.kind)} '
+                f'fill="#000"{rule} stroke="none" d="{d}"/>'
+            )
+            continue
+        # A thin part is all ink: its inside is black like its stroke (its centre-line
+        # rings are walked forth and back and enclose no area to fill).
+        if not layer.path.closed:
+            fill = "none"
+        else:
+            fill = "#000" if layer.part.kind == "thin" else "#fff"
         lines.append(
             f'  <path data-part="{layer.part.id}" data-kind={quoteattr(layer.part.kind)} '
             f'fill="{fill}"{rule} stroke="#000" stroke-width="{sw}" '

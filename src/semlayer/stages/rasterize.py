@@ -84,6 +84,14 @@ def bilinear(image: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
     return out
 
 
+SOLID_STROKE_SHARE = 1.0 / 64.0
+"""Stroke width, as a share of the long side, of a drawing that has no strokes."""
+
+
+def _solid_width(ink: np.ndarray) -> float:
+    return float(max(1.0, SOLID_STROKE_SHARE * max(ink.shape)))
+
+
 def estimate_stroke_width(ink: np.ndarray, coverage: np.ndarray | None = None, *, samples: int = 300) -> float:
     """Typical stroke width of a line drawing, in pixels (sub-pixel accurate).
 
@@ -91,7 +99,10 @@ def estimate_stroke_width(ink: np.ndarray, coverage: np.ndarray | None = None, *
     anti-aliased coverage is integrated along the edge normal across the stroke until the
     other side is reached: for an area-sampled rendering that integral is the stroke's
     width. The median over the samples is returned; cross-sections that do not end within
-    80 px (solid blobs) are left out, and junctions and caps are outvoted.
+    80 px (solid blobs) are left out, and junctions and caps are outvoted. A drawing with
+    no cross-section that ends (a solid glyph: no strokes at all) gets
+    :data:`SOLID_STROKE_SHARE` of its long side, a width at which its blobs are thin
+    (all-ink) parts drawn filled.
 
     >>> import numpy as np
     >>> ink = np.zeros((40, 40), bool); ink[10:30, 18:24] = True
@@ -105,7 +116,7 @@ def estimate_stroke_width(ink: np.ndarray, coverage: np.ndarray | None = None, *
     cov = ink.astype(np.float32) if coverage is None else np.asarray(coverage, dtype=np.float32)
     contours = [c for c in find_contours(np.pad(cov, 1), 0.5) if len(c) >= 3]
     if not contours:
-        return float(max(1.0, np.sqrt(ink.sum())))
+        return _solid_width(ink)
     pts, tangents = [], []
     for c in contours:
         xy = np.stack([c[:, 1] - 0.5, c[:, 0] - 0.5], axis=1)  # padded index -> pixel coords
@@ -135,7 +146,7 @@ def estimate_stroke_width(ink: np.ndarray, coverage: np.ndarray | None = None, *
     after = low[:, start + 2 :]
     ok = before.any(axis=1) & after.any(axis=1)
     if not ok.any():
-        return float(max(1.0, np.sqrt(ink.sum())))
+        return _solid_width(ink)
     li = start - 1 - before.argmax(axis=1)
     ri = start + 2 + after.argmax(axis=1)
     idx = np.arange(ts.size)[None, :]

@@ -11,7 +11,9 @@ class Vectorizer(Protocol):
     """A vectorization backend: the outline of one completed part, in the input's user units.
 
     The returned path is the part's *shape* outline (the stroke centre line): rendering it
-    with the drawing's stroke width reproduces the part's amodal painted region.
+    with the drawing's stroke width reproduces the part's amodal painted region. For an
+    all-ink (``thin``) part a backend may instead return the region's own outline with
+    ``filled=True``: painted by a black fill and no stroke.
     """
 
     def vectorize(self, drawing: Drawing, part: AmodalPart) -> VectorPath: ...

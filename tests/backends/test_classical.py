@@ -172,3 +172,40 @@ def test_solid_ink_is_drawn_solid(name):
     assert 'stroke="none"' in icon.to_svg()
     if name == "squares":
         assert len(filled) == 4
+
+
+@pytest.mark.parametrize("force_outline", [False, True])
+def test_a_thick_open_stroke_is_drawn_by_its_centre_line_or_else_its_outline(monkeypatch, force_outline):
+    """A bitmap chevron as thick as a solid icon variant's strokes (40 px at 512): its
+    stroked centre line reproduces the ink; where a centre line would not (forced here by
+    demanding a fit no path reaches), the filled outline of the ink does."""
+    import io
+
+    import semlayer.backends.vectorize as vec
+
+    if force_outline:
+        monkeypatch.setattr(vec, "OPEN_MIN_IOU", 1.01)
+
+    from PIL import Image
+
+    from semlayer.pipeline import decompose
+    from semlayer.stages.rasterize import make_canvas, render_svg
+
+    svg = (
+        b'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 512 512"><path d="M330 110L180 256L330 402" '
+        b'fill="none" stroke="#000" stroke-width="40" stroke-linecap="round" stroke-linejoin="round"/></svg>'
+    )
+    canvas = make_canvas((0, 0, 512, 512), 512)
+    cov = render_svg(svg, canvas)
+    buf = io.BytesIO()
+    Image.fromarray((255 - 255 * cov).round().astype(np.uint8)).save(buf, format="PNG")
+    icon = decompose(buf.getvalue())
+    (layer,) = icon.layers
+    assert layer.part.kind == "open"
+    out = render_svg(icon.to_svg().encode(), canvas) >= 0.5
+    assert iou(out, cov >= 0.5) > 0.97
+    assert layer.path.filled == force_outline
+    if force_outline:
+        assert layer.path.stats["source"].startswith("ink outline")
+    else:
+        assert layer.path.stats["centre_line_iou"] > 0.95

@@ -14,7 +14,7 @@ import pytest
 import skia
 
 from semlayer import registry
-from semlayer.backends.vectorize import FitVectorizer, PotraceVectorizer, potrace_node_count
+from semlayer.backends.vectorize import FitVectorizer, PotraceVectorizer, potrace_node_count, stroke_fit
 from semlayer.geometry import bezier as bz
 from semlayer.types import AmodalPart, Canvas, Drawing, SourceIcon, VectorPath
 
@@ -403,3 +403,14 @@ def test_registry_builds_both_backends_and_options_are_checked():
     d = make_drawing()
     with pytest.raises(ValueError, match="part.amodal must be bool"):
         FitVectorizer().vectorize(d, part(np.zeros((10, 10), bool)))
+
+
+def test_stroke_fit_is_the_iou_of_the_stroked_centre_line_and_the_ink():
+    line = skia.Path()
+    line.moveTo(40, 90)
+    line.lineTo(160, 110)
+    _, painted = masks(line, open_stroke=True)
+    chain = np.array([[[40.0, 90.0], [80.0, 96.67], [120.0, 103.33], [160.0, 110.0]]])
+    assert stroke_fit([chain], np.zeros(2), painted, STROKE) > 0.9
+    half = np.array([[[40.0, 90.0], [60.0, 93.33], [80.0, 96.67], [100.0, 100.0]]])
+    assert 0.4 < stroke_fit([half], np.zeros(2), painted, STROKE) < 0.6  # half the bar, round cap

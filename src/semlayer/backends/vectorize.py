@@ -240,16 +240,15 @@ class FitVectorizer:
             subpaths, origin = self._open_part(part.amodal, w, stats)
             source = "centre line"
             shape_for_potrace = None
+            if subpaths:
+                # A very thick stroke's skeleton can miss its ink (spurs at joins, hooks at
+                # round caps): then the ink's own outline, filled, draws it.
+                fit = stroke_fit(subpaths, origin, part.amodal, w)
+                stats["centre_line_iou"] = round(fit, 4)
+                if fit < OPEN_MIN_IOU and (filled := self._ink_outline(part.amodal, stats)) is not None:
+                    return self._filled_path(drawing, part, filled, stats)
         elif part.kind == "thin" and (filled := self._ink_outline(part.amodal, stats)) is not None:
-            closed = True
-            subpaths, origin = filled
-            source = "ink outline"
-            shape_for_potrace = part.amodal
-            user = tuple(_to_user(s, drawing, origin) for s in subpaths)
-            stats.update(nodes=int(sum(len(s) for s in user)), subpaths=len(user), source=source)
-            if self.compare_potrace:
-                stats["potrace_nodes"] = potrace_node_count(shape_for_potrace)
-            return VectorPath(subpaths=user, closed=True, stats=stats, filled=True)
+            return self._filled_path(drawing, part, filled, stats)
         else:
             closed = True
             subpaths, origin, shape_for_potrace = self._closed_part(part, w, stats)
@@ -276,6 +275,14 @@ class FitVectorizer:
         return VectorPath(subpaths=user, closed=True, stats=stats)
 
     # -- all-ink parts -----------------------------------------------------------------
+    def _filled_path(self, drawing: Drawing, part: AmodalPart, filled, stats: dict) -> VectorPath:
+        subpaths, origin = filled
+        user = tuple(_to_user(s, drawing, origin) for s in subpaths)
+        stats.update(nodes=int(sum(len(s) for s in user)), subpaths=len(user), source="ink outline")
+        if self.compare_potrace:
+            stats["potrace_nodes"] = potrace_node_count(part.amodal)
+        return VectorPath(subpaths=user, closed=True, stats=stats, filled=True)
+
     def _ink_outline(self, painted: np.ndarray, stats: dict) -> tuple[list[np.ndarray], np.ndarray] | None:
         """The fitted boundary rings (outer rings and holes) of an all-ink region, or
         ``None`` when it has no ring of :attr:`min_area` (a speck)."""
@@ -500,6 +507,46 @@ class FitVectorizer:
             cy, cx = ndi.center_of_mass(painted[rs, cs])
             out = [_dot(np.array([cx + 0.5, cy + 0.5]), DOT_RADIUS, False)]
         return out, origin
+
+
+OPEN_MIN_IOU = 0.8
+"""An open stroke whose stroked centre line paints less than this IoU of its ink is drawn
+by its filled ink outline instead (measured: lucide's open strokes all reach 0.84, thick
+solid-variant strokes of heroicons and phosphor fall to 0.4)."""
+
+
+def stroke_fit(chains: Sequence[np.ndarray], origin: np.ndarray, painted: np.ndarray, w: float) -> float:
+    """IoU of ``painted`` and the open ``chains`` (pixels, relative to ``origin``) stroked
+    with width ``w``, round caps and joins, rendered on the crop they lie in."""
+    import skia
+
+    margin = int(math.ceil(w)) + 2
+    box = _crop_box(painted, margin)
+    if box is None:
+        return 0.0
+    rs, cs = box
+    h, wd = rs.stop - rs.start, cs.stop - cs.start
+    shift = origin - np.array([cs.start, rs.start], dtype=np.float64)
+    path = skia.Path()
+    for sub in chains:
+        if len(sub) == 0:
+            continue
+        pts = sub + shift
+        path.moveTo(float(pts[0, 0, 0]), float(pts[0, 0, 1]))
+        for seg in pts:
+            path.cubicTo(*(float(v) for v in seg[1:].ravel()))
+    surface = skia.Surface(wd, h)
+    canvas = surface.getCanvas()
+    canvas.clear(skia.ColorWHITE)
+    paint = skia.Paint(
+        AntiAlias=True, Color=skia.ColorBLACK, Style=skia.Paint.kStroke_Style, StrokeWidth=float(w),
+        StrokeCap=skia.Paint.kRound_Cap, StrokeJoin=skia.Paint.kRound_Join,
+    )
+    canvas.drawPath(path, paint)
+    drawn = np.asarray(surface.makeImageSnapshot())[..., 0] < 128
+    want = painted[rs, cs]
+    union = int(np.count_nonzero(drawn | want))
+    return int(np.count_nonzero(drawn & want)) / union if union else 1.0
 
 
 def _refine_graph(graph: SkeletonGraph, distance: np.ndarray, half_width: float) -> SkeletonGraph:

@@ -119,16 +119,9 @@ def check_outputs(tasks: list[Task], outputs: Outputs) -> None:
 
 def fidelity(icon) -> float:
     """IoU of the ink of the rendered layered output and of the input's silhouette."""
-    import numpy as np
+    from semlayer.pipeline import ink_fidelity
 
-    from semlayer.stages.rasterize import render_svg
-
-    ink = icon.drawing.ink
-    drawn = render_svg(icon.to_svg().encode(), icon.drawing.canvas) >= 0.5
-    if drawn.shape != ink.shape:
-        return 0.0
-    union = int(np.count_nonzero(drawn | ink))
-    return int(np.count_nonzero(drawn & ink)) / union if union else 1.0
+    return ink_fidelity(icon.drawing, icon.layers)
 
 
 def run_one(task: Task, outputs: Outputs, config: PipelineConfig) -> dict:

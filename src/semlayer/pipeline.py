@@ -83,9 +83,15 @@ def decompose(source: str | Path | bytes, *, config: PipelineConfig | None = Non
         # Ink that no layer draws (a short stub on an outline, which segmentation gave to
         # the shape it sticks out of) is drawn by that shape's path: nothing is dropped.
         layers = _undrawn_ink_layers(drawing, layers, vectorizer)
+        # An icon the line-art reading cannot reproduce (a solid glyph whose white details
+        # were read as faces inside very thick strokes) is drawn as its solid shapes.
+        solid = _solid_reading(drawing, layers, vectorizer)
 
     warnings = list(drawing.warnings)
     warnings.extend(_domain_warnings(drawing, visible))
+    if solid is not None:
+        layers, visible, note = solid
+        warnings.append(note)
     timings["total"] = sum(timings.values())
     return LayeredIcon(
         canvas=drawing.canvas,
@@ -167,6 +173,69 @@ def _undrawn_ink_layers(drawing, layers: tuple[Layer, ...], vectorizer) -> tuple
             extra.append(Layer(part=part, order=len(layers) + len(extra), path=vectorize(drawing, part, backend=vectorizer)))
             next_id += 1
     return tuple(out) + tuple(extra)
+
+
+SOLID_READING_BELOW = 0.85
+"""Below this fidelity (:func:`ink_fidelity`) of the line-art reading, the solid reading is
+tried, and taken when it reproduces the input better by :data:`SOLID_READING_GAIN`.
+Line-art icons stay far above it (lucide's worst of 200: 0.887; the tuning cases' worst: 0.94)."""
+SOLID_READING_GAIN = 0.05
+
+
+def ink_fidelity(drawing, layers: tuple[Layer, ...]) -> float:
+    """IoU of the ink of the layers rendered on the drawing's canvas and of the drawing's
+    own ink (the silhouette the pipeline read)."""
+    import numpy as np
+
+    from semlayer.stages.rasterize import render_svg
+
+    probe = LayeredIcon(
+        canvas=drawing.canvas, stroke_width_user=drawing.stroke_width * drawing.canvas.scale, layers=layers,
+        drawing=drawing, timings={}, warnings=(), visible_parts=(),
+    )
+    drawn = render_svg(probe.to_svg().encode(), drawing.canvas) >= 0.5
+    if drawn.shape != drawing.ink.shape:
+        return 0.0
+    union = int(np.count_nonzero(drawn | drawing.ink))
+    return int(np.count_nonzero(drawn & drawing.ink)) / union if union else 1.0
+
+
+def _solid_reading(drawing, layers: tuple[Layer, ...], vectorizer):
+    """``(layers, visible parts, warning)`` of the solid reading (each 8-connected piece of
+    ink one all-ink part, drawn by its filled outline, holes kept), when the line-art
+    reading's fidelity is below :data:`SOLID_READING_BELOW` and the solid reading's beats
+    it by :data:`SOLID_READING_GAIN`; else ``None``."""
+    import numpy as np
+    from scipy import ndimage
+
+    from semlayer.types import AmodalPart, VisiblePart
+
+    fidelity = ink_fidelity(drawing, layers)
+    if fidelity >= SOLID_READING_BELOW:
+        return None
+    labels, n = ndimage.label(drawing.ink, structure=np.ones((3, 3), bool))
+    if n == 0:
+        return None
+    sizes = np.bincount(labels.ravel(), minlength=n + 1)
+    min_area = max(4.0, 0.25 * float(drawing.stroke_width) ** 2)
+    pieces = [lab for lab in np.argsort(-sizes[1:], kind="stable") + 1 if sizes[lab] >= min_area]
+    visible = tuple(VisiblePart(id=k, mask=labels == lab, kind="thin") for k, lab in enumerate(pieces))
+    solid = tuple(
+        Layer(
+            part=AmodalPart(id=v.id, visible=v.mask, amodal=v.mask.copy(), kind="thin", fragments=(v.id,), method="solid"),
+            order=k,
+            path=vectorize(drawing, AmodalPart(id=v.id, visible=v.mask, amodal=v.mask.copy(), kind="thin"), backend=vectorizer),
+        )
+        for k, v in enumerate(visible)
+    )
+    solid_fidelity = ink_fidelity(drawing, solid)
+    if solid_fidelity < fidelity + SOLID_READING_GAIN:
+        return None
+    note = (
+        f"the line-art reading reproduced {fidelity:.0%} of the ink; drawn as {len(solid)} solid "
+        f"shape{'s' if len(solid) != 1 else ''} instead ({solid_fidelity:.0%})"
+    )
+    return solid, visible, note
 
 
 def _domain_warnings(drawing, visible) -> list[str]:

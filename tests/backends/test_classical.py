@@ -209,3 +209,43 @@ def test_a_thick_open_stroke_is_drawn_by_its_centre_line_or_else_its_outline(mon
         assert layer.path.stats["source"].startswith("ink outline")
     else:
         assert layer.path.stats["centre_line_iou"] > 0.95
+
+
+SOLID_EYE = (
+    b'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 512 512"><path fill="#000" d="M256 30C400 30 500 256 500 256'
+    b'C500 256 400 482 256 482C112 482 12 256 12 256C12 256 112 30 256 30Z"/>'
+    b'<circle cx="256" cy="256" r="120" fill="#fff"/><circle cx="256" cy="256" r="70" fill="#000"/></svg>'
+)
+
+
+def test_a_solid_glyph_the_line_art_reading_cannot_draw_is_drawn_as_its_solid_shapes():
+    """A solid eye (an almond with a white ring and a pupil) read with an 80 px stroke: the
+    white ring is a face inside a stroke far thicker than the ink around it, and the
+    line-art layers miss a quarter of the ink; the solid reading (each piece of ink one
+    filled part) draws it, with a warning that says so."""
+    from dataclasses import replace
+
+    from semlayer.config import PipelineConfig
+    from semlayer.pipeline import decompose, ink_fidelity
+
+    config = PipelineConfig()
+    config = replace(config, raster=replace(config.raster, stroke_width=80.0))
+    icon = decompose(SOLID_EYE, config=config)
+    assert ink_fidelity(icon.drawing, icon.layers) > 0.98
+    assert [layer.part.kind for layer in icon.layers] == ["thin", "thin"]
+    assert all(layer.path.filled for layer in icon.layers)
+    assert any("solid shape" in w for w in icon.warnings)
+    assert len(icon.visible_parts) == 2
+
+
+def test_line_art_is_never_given_the_solid_reading(monkeypatch):
+    """Even when the solid reading is tried on every icon, a line drawing keeps its layers:
+    the solid reading does not draw it better."""
+    import semlayer.pipeline as pipeline
+    from tests.conftest import svg_string
+
+    monkeypatch.setattr(pipeline, "SOLID_READING_BELOW", 1.01)
+    data = svg_string('<circle cx="200" cy="256" r="110"/>', '<rect x="250" y="130" width="200" height="250"/>')
+    icon = pipeline.decompose(data)
+    assert [layer.part.kind for layer in icon.layers] == ["closed", "closed"]
+    assert not any("solid shape" in w for w in icon.warnings)

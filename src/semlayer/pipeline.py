@@ -156,7 +156,10 @@ def _undrawn_ink_layers(drawing, layers: tuple[Layer, ...], vectorizer) -> tuple
                 if not ring.filled:
                     continue
             else:
-                ring = fit.ink_rings(drawing, piece)
+                # The input's own stroked centre lines where it has them (reuse), else
+                # centre lines of the piece's ink.
+                reused = vectorizer.ink_rings(drawing, piece) if hasattr(vectorizer, "ink_rings") else None
+                ring = reused if reused is not None else fit.ink_rings(drawing, piece)
             stats = dict(owner.path.stats)
             stats["undrawn_rings"] = stats.get("undrawn_rings", 0) + len(ring.subpaths)
             stats["nodes"] = stats.get("nodes", 0) + ring.node_count

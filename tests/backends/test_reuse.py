@@ -295,4 +295,20 @@ def test_stubs_on_an_outline_are_drawn_by_the_part_they_stick_out_of():
     assert path.stats["undrawn_rings"] == 4
     canvas = make_canvas((0.0, 0.0, 24.0, 24.0), 512)
     out, want = (render_svg(x.encode(), canvas) >= 0.5 for x in (icon.to_svg(), svg))
-    assert iou(out, want) > 0.9  # 0.80 with the teeth left out
+    assert iou(out, want) > 0.98  # 0.80 with the teeth left out, 0.93 drawn from skeletons
+
+
+def test_diagonal_stubs_are_drawn_from_the_input_stroke_lines():
+    # Teeth at 30 degree steps, as in lucide's cog: each tooth is the input's own stroked
+    # line, reused (walked forth and back), not a centre line read off the bitmap.
+    teeth = "".join(
+        f"M{12 + 7 * math.cos(a):.3f} {12 + 7 * math.sin(a):.3f}L{12 + 9.5 * math.cos(a):.3f} {12 + 9.5 * math.sin(a):.3f}"
+        for a in (k * math.pi / 6 for k in range(12))
+    )
+    svg = LUCIDE.format(f'<circle cx="12" cy="12" r="7"/><path d="{teeth}"/>')
+    icon = decompose(svg.encode(), config=REUSE)
+    path = max(icon.layers, key=lambda layer: layer.path.stats.get("undrawn_rings") or 0).path
+    assert path.stats["undrawn_rings"] == 12
+    canvas = make_canvas((0.0, 0.0, 24.0, 24.0), 512)
+    out, want = (render_svg(x.encode(), canvas) >= 0.5 for x in (icon.to_svg(), svg))
+    assert iou(out, want) > 0.98

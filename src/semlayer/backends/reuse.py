@@ -135,14 +135,39 @@ class ReuseVectorizer:
         }
         return VectorPath(subpaths=user, closed=True, stats=stats)
 
+    def ink_rings(self, drawing: Drawing, mask: np.ndarray) -> VectorPath | None:
+        """Rings that draw the all-ink piece ``mask`` (ink no layer draws: a stub on an
+        outline) from the input's own stroked centre lines: each stretch that runs through
+        the piece (with half a stroke width of its surroundings, so that it reaches the
+        outline it sticks out of), walked forth and back so that it encloses no area.
+        ``None`` when the input has no stroked curve that accounts for the piece."""
+        cand = self._candidates(drawing)
+        if cand is None or len(cand) == 0:
+            return None
+        w = float(drawing.stroke_width)
+        from semlayer.backends.classical.masks import dilate
+
+        region = dilate(mask, w / 2.0 + 1.0) & drawing.ink
+        stub = AmodalPart(id=-1, visible=mask, amodal=region, kind="open")
+        path = self._open_part(drawing, stub, cand, min_length=0.25 * w)
+        if path is None:
+            return None
+        rings = tuple(np.concatenate([sub, bz.reverse_chain(sub)]) for sub in path.subpaths)
+        stats = dict(path.stats, subpaths=len(rings), nodes=int(sum(len(r) for r in rings)))
+        return VectorPath(subpaths=rings, closed=True, stats=stats)
+
     # -- open strokes ------------------------------------------------------------------
-    def _open_part(self, drawing: Drawing, part: AmodalPart, cand: Candidates) -> VectorPath | None:
+    def _open_part(
+        self, drawing: Drawing, part: AmodalPart, cand: Candidates, *, min_length: float | None = None
+    ) -> VectorPath | None:
         """An open stroke of stroked input: the stretches of the input's centre lines that run
         inside the part's painted region, exact (cut at the first and last sample inside).
         ``None`` when there are none, or when they leave more than
         :data:`OPEN_MISS_SHARE` of the part's visible ink farther than ``w / 2`` (plus
-        :data:`OPEN_SLACK`) from them."""
+        :data:`OPEN_SLACK`) from them. Stretches shorter than ``min_length`` (default: the
+        stroke width) are left out."""
         w = float(drawing.stroke_width)
+        shortest = max(w, OPEN_MIN_LENGTH) if min_length is None else max(min_length, OPEN_MIN_LENGTH)
         own = np.array([off == 0.0 for off in cand.offsets], dtype=bool)
         if not own.any():
             return None
@@ -169,7 +194,7 @@ class ReuseVectorizer:
                 piece = chain.copy()
             else:
                 piece = _open_span(chain, u0, u1)
-            if piece is not None and float(np.sum(bz.arc_length(piece))) >= max(w, OPEN_MIN_LENGTH):
+            if piece is not None and float(np.sum(bz.arc_length(piece))) >= shortest:
                 pieces.append(piece)
         if not pieces:
             return None

@@ -474,6 +474,7 @@ class FitVectorizer:
         # into what the shape already covers.
         region = painted & dilate(keep, w)
         graph = _refine_graph(skeleton_graph(region, prune=SPUR_PRUNE * w), band_distance(painted, w / 2.0 + 2.0), w / 2.0)
+        graph = _edges_through(graph, dilate(keep, RING_EDGE_REACH * w))
         rings = _euler_rings(graph, self._edge_chains(graph, stats))
         if not graph.edges and len(graph.nodes):
             rings = [_dot(p, DOT_RADIUS, True) for p in graph.nodes]
@@ -547,6 +548,29 @@ def stroke_fit(chains: Sequence[np.ndarray], origin: np.ndarray, painted: np.nda
     want = painted[rs, cs]
     union = int(np.count_nonzero(drawn | want))
     return int(np.count_nonzero(drawn & want)) / union if union else 1.0
+
+
+RING_EDGE_REACH = 0.25
+RING_EDGE_SHARE = 0.5
+"""A centre-line edge of an uncovered piece's surroundings is kept when this share of its
+points lies within ``RING_EDGE_REACH * w`` of the piece: the surroundings let the centre
+line reach into what is already drawn, but their own branches (the outline a stub sticks
+out of) are drawn already and would fatten the stub's base."""
+
+
+def _edges_through(graph: SkeletonGraph, near: np.ndarray) -> SkeletonGraph:
+    """The graph with only the edges that mostly run through ``near`` (all of them if none
+    does); nodes are kept as they are (unused ones are harmless)."""
+    h, w = near.shape
+    kept = []
+    for a, b, poly in graph.edges:
+        cols = np.clip(np.floor(poly[:, 0]).astype(int), 0, w - 1)
+        rows = np.clip(np.floor(poly[:, 1]).astype(int), 0, h - 1)
+        if len(poly) and near[rows, cols].mean() >= RING_EDGE_SHARE:
+            kept.append((a, b, poly))
+    if not kept or len(kept) == len(graph.edges):
+        return graph
+    return SkeletonGraph(nodes=graph.nodes, edges=tuple(kept))
 
 
 def _refine_graph(graph: SkeletonGraph, distance: np.ndarray, half_width: float) -> SkeletonGraph:

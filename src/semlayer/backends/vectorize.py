@@ -510,10 +510,14 @@ class FitVectorizer:
         return out, origin
 
 
-OPEN_MIN_IOU = 0.8
+OPEN_MIN_IOU = 0.9
 """An open stroke whose stroked centre line paints less than this IoU of its ink is drawn
-by its filled ink outline instead (measured: lucide's open strokes all reach 0.84, thick
-solid-variant strokes of heroicons and phosphor fall to 0.4)."""
+by its filled ink outline instead. Measured: lucide's stroked SVG open strokes (their own
+input lines) all reach 0.84 and take another path; thick strokes of solid icon variants
+fall to 0.4; on 512 px PNG renders of 80 lucide icons, a fifth of the skeleton centre lines
+stay below 0.9 (hooks at round caps, spurs at joins of strokes 43 px wide), and on 60 of
+them the threshold 0.8 / 0.9 / 0.95 gives a fidelity of 96.5 / 97.7 / 98.1 %: 0.9 keeps
+four open strokes in five as editable centre lines."""
 
 
 def stroke_fit(chains: Sequence[np.ndarray], origin: np.ndarray, painted: np.ndarray, w: float) -> float:

@@ -1,6 +1,7 @@
 """A whole icon library through the default pipeline: failures, fidelity and time, no ground truth.
 
-Run: ``python benchmarks/library.py ICONS_JSON [--limit N] [--seed S] [--jobs J] [--worst K]``,
+Run: ``python benchmarks/library.py ICONS_JSON [--limit N] [--seed S] [--jobs J] [--worst K]
+[--png PX]``,
 for example on Iconify's lucide set (stroked, 24-unit icons), fetched with
 ``semlayer data fetch --sets lucide --cache cache/smoke``::
 
@@ -8,7 +9,8 @@ for example on Iconify's lucide set (stroked, 24-unit icons), fetched with
 
 Each icon (``currentColor`` drawn black) is decomposed from its SVG bytes, the layered output
 is rendered on the same canvas, and fidelity is the IoU of the two renderings' dark pixels
-(coverage >= 0.5). Printed: icons, failures (with their messages), fidelity mean / median
+(coverage >= 0.5). With ``--png PX`` each icon is first rendered to a PNG of ``PX`` pixels
+and that bitmap is decomposed; fidelity still compares with the SVG's own drawing. Printed: icons, failures (with their messages), fidelity mean / median
 and how many icons fall below 0.9 and 0.95, median seconds per icon (``jobs`` processes),
 and the ``worst`` icons by fidelity.
 """
@@ -24,21 +26,43 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 
 
-def _one(task: tuple[str, str]) -> dict:
-    name, svg = task
+def _png_of(data: bytes, view_box: tuple[float, float, float, float], size: int) -> bytes:
+    """The icon rendered to a grey PNG of ``size`` pixels on its long side."""
+    import io
+
+    import numpy as np
+    from PIL import Image
+
+    from semlayer.stages.rasterize import make_canvas, render_svg
+
+    cov = render_svg(data, make_canvas(view_box, size))
+    buf = io.BytesIO()
+    Image.fromarray((255 - 255 * cov).round().astype(np.uint8)).save(buf, format="PNG")
+    return buf.getvalue()
+
+
+def _one(task: tuple) -> dict:
+    name, svg = task[:2]
+    png = task[2] if len(task) > 2 else 0
     from semlayer.pipeline import decompose
     from semlayer.stages.rasterize import make_canvas, render_svg
 
     data = svg.encode()
+    black = data.replace(b"currentColor", b"#000")
+    view_box = tuple(float(v) for v in svg.split('viewBox="', 1)[1].split('"', 1)[0].split())
+    source = _png_of(black, view_box, png) if png else data
     start = time.perf_counter()
     try:
-        icon = decompose(data)
+        icon = decompose(source)
     except Exception as exc:  # reported, not hidden
         return {"name": name, "error": f"{type(exc).__name__}: {exc}"[:300]}
     seconds = time.perf_counter() - start
-    canvas = make_canvas(icon.canvas.view_box, 512)
-    out = render_svg(icon.to_svg().encode(), canvas) >= 0.5
-    want = render_svg(data.replace(b"currentColor", b"#000"), canvas) >= 0.5
+    # The output against the icon's own drawing at 512 px (a PNG's output is in its pixel
+    # units: its canvas is fitted to the same square).
+    out = render_svg(icon.to_svg().encode(), make_canvas(icon.canvas.view_box, 512)) >= 0.5
+    want = render_svg(black, make_canvas(view_box, 512)) >= 0.5
+    if out.shape != want.shape:
+        return {"name": name, "error": f"output canvas {out.shape} against {want.shape}"}
     union = int((out | want).sum())
     fidelity = int((out & want).sum()) / union if union else 1.0
     return {"name": name, "fidelity": fidelity, "parts": len(icon.layers), "seconds": seconds}
@@ -51,6 +75,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--worst", type=int, default=10)
+    ap.add_argument("--png", type=int, default=0, metavar="PX", help="feed each icon as a PNG of this size (0: the SVG)")
     args = ap.parse_args(argv)
     data = json.load(open(args.icons_json, encoding="utf-8"))
     width, height = data.get("width", 16), data.get("height", 16)
@@ -62,7 +87,7 @@ def main(argv: list[str] | None = None) -> int:
     for name in names:
         icon = data["icons"][name]
         view = f'{icon.get("left", 0)} {icon.get("top", 0)} {icon.get("width", width)} {icon.get("height", height)}'
-        tasks.append((name, f'<svg xmlns="http://www.w3.org/2000/svg" viewBox="{view}">{icon["body"]}</svg>'))
+        tasks.append((name, f'<svg xmlns="http://www.w3.org/2000/svg" viewBox="{view}">{icon["body"]}</svg>', args.png))
     if args.jobs > 1:
         with ProcessPoolExecutor(args.jobs) as ex:
             rows = list(ex.map(_one, tasks, chunksize=4))

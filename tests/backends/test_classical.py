@@ -219,9 +219,9 @@ SOLID_EYE = (
 
 
 def test_a_solid_glyph_the_line_art_reading_cannot_draw_is_drawn_as_its_solid_shapes():
-    """A solid eye (an almond with a white ring and a pupil) read with an 80 px stroke: the
+    """A solid eye (an almond with a white ring and a pupil) read with a 70 px stroke: the
     white ring is a face inside a stroke far thicker than the ink around it, and the
-    line-art layers miss a quarter of the ink; the solid reading (each piece of ink one
+    line-art layers miss a fifth of the ink; the solid reading (each piece of ink one
     filled part) draws it, with a warning that says so."""
     from dataclasses import replace
 
@@ -229,7 +229,7 @@ def test_a_solid_glyph_the_line_art_reading_cannot_draw_is_drawn_as_its_solid_sh
     from semlayer.pipeline import decompose, ink_fidelity
 
     config = PipelineConfig()
-    config = replace(config, raster=replace(config.raster, stroke_width=80.0))
+    config = replace(config, raster=replace(config.raster, stroke_width=70.0))
     icon = decompose(SOLID_EYE, config=config)
     assert ink_fidelity(icon.drawing, icon.layers) > 0.98
     assert [layer.part.kind for layer in icon.layers] == ["thin", "thin"]

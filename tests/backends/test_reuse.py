@@ -312,3 +312,24 @@ def test_diagonal_stubs_are_drawn_from_the_input_stroke_lines():
     canvas = make_canvas((0.0, 0.0, 24.0, 24.0), 512)
     out, want = (render_svg(x.encode(), canvas) >= 0.5 for x in (icon.to_svg(), svg))
     assert iou(out, want) > 0.98
+
+
+def test_stubs_of_a_bitmap_gear_are_drawn_from_tip_into_the_outline():
+    # The same gear as a 512 px PNG: no input curves, so each tooth's centre line is read
+    # off the bitmap, with the ink around it so that it runs from the tip into the circle
+    # (the tooth alone has a forked medial axis that fattens its base: 0.89 fidelity).
+    import io
+
+    from PIL import Image
+
+    teeth = "".join(
+        f"M{12 + 7 * math.cos(a):.3f} {12 + 7 * math.sin(a):.3f}L{12 + 9.5 * math.cos(a):.3f} {12 + 9.5 * math.sin(a):.3f}"
+        for a in (k * math.pi / 6 for k in range(12))
+    )
+    svg = LUCIDE.format(f'<circle cx="12" cy="12" r="7"/><path d="{teeth}"/>').encode()
+    cov = render_svg(svg, make_canvas((0.0, 0.0, 24.0, 24.0), 512))
+    buf = io.BytesIO()
+    Image.fromarray((255 - 255 * cov).round().astype(np.uint8)).save(buf, format="PNG")
+    icon = decompose(buf.getvalue())
+    out = render_svg(icon.to_svg().encode(), make_canvas(icon.canvas.view_box, 512)) >= 0.5
+    assert iou(out, cov >= 0.5) > 0.97

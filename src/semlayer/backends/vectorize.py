@@ -264,12 +264,38 @@ class FitVectorizer:
     def ink_rings(self, drawing: Drawing, mask: np.ndarray) -> VectorPath:
         """Closed centre-line rings (walked forth and back: they enclose no area) that,
         stroked with the drawing's width, paint the all-ink region ``mask``; for drawing a
-        piece of ink as part of another part's stroked path."""
+        piece of ink as part of another part's stroked path. The centre lines are read off
+        the piece with the drawing's ink around it, so that a stub's line runs from its tip
+        into the outline it sticks out of (the piece alone has a forked medial axis that
+        fattens the stub's base); branches that stay outside the piece are left out."""
         piece = AmodalPart(id=-1, visible=mask, amodal=mask, kind="thin")
         _check_part(drawing, piece)
         w = float(drawing.stroke_width)
-        stats: dict[str, Any] = {"backend": "fit", "potrace_nodes": None, "thin_rings": 0, "corners": 0}
-        subpaths, origin, _ = self._closed_part(piece, w, stats)
+        fresh = {"backend": "fit", "potrace_nodes": None, "thin_rings": 0, "corners": 0}
+        stats: dict[str, Any] = dict(fresh)
+        own, own_origin, _ = self._closed_part(piece, w, stats)
+        subpaths, origin = own, own_origin
+        box = _crop_box(mask, int(math.ceil(2 * w)) + CROP_MARGIN)
+        if box is not None:
+            rs, cs = box
+            residual = mask[rs, cs]
+            context = (drawing.ink[rs, cs] & dilate(residual, w + 1.0)) | residual
+            context_stats: dict[str, Any] = dict(fresh)
+            with_context = self._thin_rings(
+                context, residual, w, context_stats, prune=RING_CONTEXT_PRUNE * w, only_through=True
+            )
+            if with_context:
+                # Whichever draws the piece better, painting least outside the ink.
+                ink = drawing.ink[rs, cs]
+                corner = np.array([cs.start, rs.start], dtype=np.float64)
+
+                def score(chains, at):
+                    drawn = stroked_mask(chains, at, box, w)
+                    union = int(np.count_nonzero(residual | (drawn & ~ink)))
+                    return int(np.count_nonzero(drawn & residual)) / union if union else 0.0
+
+                if not own or score(with_context, corner) > score(own, own_origin):
+                    subpaths, origin, stats = with_context, corner, context_stats
         user = tuple(_to_user(s, drawing, origin) for s in subpaths)
         stats.update(nodes=int(sum(len(s) for s in user)), subpaths=len(user), source="amodal")
         return VectorPath(subpaths=user, closed=True, stats=stats)
@@ -458,8 +484,14 @@ class FitVectorizer:
             chains.append(self._fit_polyline(poly, False, stats, noisy=True, allow_dot=False))
         return chains
 
-    def _thin_rings(self, painted: np.ndarray, residual: np.ndarray, w: float, stats: dict) -> list[np.ndarray]:
-        """Closed rings along the centre lines of the significant uncovered pieces."""
+    def _thin_rings(
+        self, painted: np.ndarray, residual: np.ndarray, w: float, stats: dict, *, prune: float | None = None,
+        only_through: bool = False,
+    ) -> list[np.ndarray]:
+        """Closed rings along the centre lines of the significant uncovered pieces.
+        ``prune``: skeleton spurs shorter than this (pixels) are dropped (default
+        ``SPUR_PRUNE * w``); ``only_through``: no rings at all when no centre-line edge runs
+        mostly through the pieces (else all edges are kept then)."""
         from scipy import ndimage as ndi
 
         labels, n = ndi.label(residual, structure=np.ones((3, 3), bool))
@@ -473,8 +505,11 @@ class FitVectorizer:
         # The thin piece with some of its surroundings, so that its centre line reaches
         # into what the shape already covers.
         region = painted & dilate(keep, w)
-        graph = _refine_graph(skeleton_graph(region, prune=SPUR_PRUNE * w), band_distance(painted, w / 2.0 + 2.0), w / 2.0)
-        graph = _edges_through(graph, dilate(keep, RING_EDGE_REACH * w))
+        spur = SPUR_PRUNE * w if prune is None else prune
+        graph = _refine_graph(skeleton_graph(region, prune=spur), band_distance(painted, w / 2.0 + 2.0), w / 2.0)
+        graph = _edges_through(graph, dilate(keep, RING_EDGE_REACH * w), keep_all=not only_through)
+        if not graph.edges and only_through:
+            return []
         rings = _euler_rings(graph, self._edge_chains(graph, stats))
         if not graph.edges and len(graph.nodes):
             rings = [_dot(p, DOT_RADIUS, True) for p in graph.nodes]
@@ -520,15 +555,11 @@ them the threshold 0.8 / 0.9 / 0.95 gives a fidelity of 96.5 / 97.7 / 98.1 %: 0.
 four open strokes in five as editable centre lines."""
 
 
-def stroke_fit(chains: Sequence[np.ndarray], origin: np.ndarray, painted: np.ndarray, w: float) -> float:
-    """IoU of ``painted`` and the open ``chains`` (pixels, relative to ``origin``) stroked
-    with width ``w``, round caps and joins, rendered on the crop they lie in."""
+def stroked_mask(chains: Sequence[np.ndarray], origin: np.ndarray, box: tuple[slice, slice], w: float) -> np.ndarray:
+    """The pixels of ``box`` that the ``chains`` (pixels, relative to ``origin``) paint,
+    stroked with width ``w``, round caps and joins (coverage >= 0.5)."""
     import skia
 
-    margin = int(math.ceil(w)) + 2
-    box = _crop_box(painted, margin)
-    if box is None:
-        return 0.0
     rs, cs = box
     h, wd = rs.stop - rs.start, cs.stop - cs.start
     shift = origin - np.array([cs.start, rs.start], dtype=np.float64)
@@ -548,12 +579,25 @@ def stroke_fit(chains: Sequence[np.ndarray], origin: np.ndarray, painted: np.nda
         StrokeCap=skia.Paint.kRound_Cap, StrokeJoin=skia.Paint.kRound_Join,
     )
     canvas.drawPath(path, paint)
-    drawn = np.asarray(surface.makeImageSnapshot())[..., 0] < 128
-    want = painted[rs, cs]
+    return np.asarray(surface.makeImageSnapshot())[..., 0] < 128
+
+
+def stroke_fit(chains: Sequence[np.ndarray], origin: np.ndarray, painted: np.ndarray, w: float) -> float:
+    """IoU of ``painted`` and the open ``chains`` (pixels, relative to ``origin``) stroked
+    with width ``w``, round caps and joins, rendered on the crop they lie in."""
+    box = _crop_box(painted, int(math.ceil(w)) + 2)
+    if box is None:
+        return 0.0
+    drawn = stroked_mask(chains, origin, box, w)
+    want = painted[box]
     union = int(np.count_nonzero(drawn | want))
     return int(np.count_nonzero(drawn & want)) / union if union else 1.0
 
 
+RING_CONTEXT_PRUNE = 0.25
+"""Spur pruning (in stroke widths) of the centre lines of an undrawn piece read with its
+surroundings: a stub about a stroke width long is a short spur of the outline it sticks
+out of, which the usual pruning would remove."""
 RING_EDGE_REACH = 0.25
 RING_EDGE_SHARE = 0.5
 """A centre-line edge of an uncovered piece's surroundings is kept when this share of its
@@ -562,9 +606,9 @@ line reach into what is already drawn, but their own branches (the outline a stu
 out of) are drawn already and would fatten the stub's base."""
 
 
-def _edges_through(graph: SkeletonGraph, near: np.ndarray) -> SkeletonGraph:
+def _edges_through(graph: SkeletonGraph, near: np.ndarray, *, keep_all: bool = True) -> SkeletonGraph:
     """The graph with only the edges that mostly run through ``near`` (all of them if none
-    does); nodes are kept as they are (unused ones are harmless)."""
+    does and ``keep_all``); nodes are kept as they are (unused ones are harmless)."""
     h, w = near.shape
     kept = []
     for a, b, poly in graph.edges:
@@ -572,7 +616,7 @@ def _edges_through(graph: SkeletonGraph, near: np.ndarray) -> SkeletonGraph:
         rows = np.clip(np.floor(poly[:, 1]).astype(int), 0, h - 1)
         if len(poly) and near[rows, cols].mean() >= RING_EDGE_SHARE:
             kept.append((a, b, poly))
-    if not kept or len(kept) == len(graph.edges):
+    if len(kept) == len(graph.edges) or (not kept and keep_all):
         return graph
     return SkeletonGraph(nodes=graph.nodes, edges=tuple(kept))
 

@@ -476,6 +476,8 @@ def main(argv: list[str] | None = None) -> int:
         if args.baselines:
             for base_name, backends in BASELINES:
                 cfg = PipelineConfig().with_backends(**backends)
+                # A baseline's layers are scored as they are: no solid-shape fallback.
+                cfg = replace(cfg, vectorize=replace(cfg.vectorize, solid_reading=False))
                 runs += [Run(name=base_name, input=i, config=cfg) for i in inputs]
         out = args.out or str(Path("out") / "bench" / Path(args.cases_dir).resolve().name)
         results = run_bench(

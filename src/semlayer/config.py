@@ -68,6 +68,10 @@ class VectorizeConfig:
     """Maximum distance in pixels between a fitted curve and the traced outline."""
     decimals: int | None = None
     """Decimals of output coordinates; ``None`` picks them from the view box size."""
+    solid_reading: bool = True
+    """Draw an icon the layers reproduce badly as its solid shapes instead
+    (:func:`semlayer.pipeline._solid_reading`). Off for the benchmark's baselines, whose
+    layers are meant to be scored as they are."""
     options: dict[str, Any] = field(default_factory=dict)
 
 

@@ -85,7 +85,7 @@ def decompose(source: str | Path | bytes, *, config: PipelineConfig | None = Non
         layers = _undrawn_ink_layers(drawing, layers, vectorizer)
         # An icon the line-art reading cannot reproduce (a solid glyph whose white details
         # were read as faces inside very thick strokes) is drawn as its solid shapes.
-        solid = _solid_reading(drawing, layers, vectorizer)
+        solid = _solid_reading(drawing, layers, vectorizer) if config.vectorize.solid_reading else None
 
     warnings = list(drawing.warnings)
     warnings.extend(_domain_warnings(drawing, visible))

@@ -236,6 +236,11 @@ def test_a_solid_glyph_the_line_art_reading_cannot_draw_is_drawn_as_its_solid_sh
     assert all(layer.path.filled for layer in icon.layers)
     assert any("solid shape" in w for w in icon.warnings)
     assert len(icon.visible_parts) == 2
+    # Off (as for the benchmark's baselines, scored as they are): the line-art layers stay.
+    off = replace(config, vectorize=replace(config.vectorize, solid_reading=False))
+    icon = decompose(SOLID_EYE, config=off)
+    assert not any("solid shape" in w for w in icon.warnings)
+    assert ink_fidelity(icon.drawing, icon.layers) < 0.85
 
 
 def test_line_art_is_never_given_the_solid_reading(monkeypatch):

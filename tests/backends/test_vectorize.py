@@ -199,12 +199,17 @@ def test_ring_gives_an_outer_subpath_and_a_hole():
     assert iou(render(vp, d), painted) > 0.98
 
 
-def test_thin_part_is_its_filled_ink_outline():
-    # A closed part so thin that it is all ink: a short bar as wide as the stroke.
+def short_bar() -> np.ndarray:
+    """The painted region of a stroke from (40, 90) to (160, 110): a bar one stroke wide."""
     line = skia.Path()
     line.moveTo(40, 90)
     line.lineTo(160, 110)
-    _, painted = masks(line, open_stroke=True)
+    return masks(line, open_stroke=True)[1]
+
+
+def test_thin_part_is_its_filled_ink_outline():
+    # A closed part so thin that it is all ink: a short bar as wide as the stroke.
+    painted = short_bar()
     d = make_drawing()
     vp = FitVectorizer().vectorize(d, part(painted, kind="thin"))
     check_well_formed(vp)
@@ -235,10 +240,7 @@ def test_solid_blob_with_a_hole_keeps_the_hole():
 
 
 def test_ink_rings_are_centre_lines_that_enclose_nothing():
-    line = skia.Path()
-    line.moveTo(40, 90)
-    line.lineTo(160, 110)
-    _, painted = masks(line, open_stroke=True)
+    painted = short_bar()
     d = make_drawing()
     vp = FitVectorizer().ink_rings(d, painted)
     check_well_formed(vp)
@@ -406,10 +408,7 @@ def test_registry_builds_both_backends_and_options_are_checked():
 
 
 def test_stroke_fit_is_the_iou_of_the_stroked_centre_line_and_the_ink():
-    line = skia.Path()
-    line.moveTo(40, 90)
-    line.lineTo(160, 110)
-    _, painted = masks(line, open_stroke=True)
+    painted = short_bar()
     chain = np.array([[[40.0, 90.0], [80.0, 96.67], [120.0, 103.33], [160.0, 110.0]]])
     assert stroke_fit([chain], np.zeros(2), painted, STROKE) > 0.9
     half = np.array([[[40.0, 90.0], [60.0, 93.33], [80.0, 96.67], [100.0, 100.0]]])

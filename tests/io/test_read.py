@@ -114,3 +114,57 @@ def test_dark_background_png_is_inverted_with_a_warning():
     icon = read_icon(png_bytes(img))
     assert icon.image[30, 30] > 0.9 and icon.image[2, 2] < 0.1
     assert any("dark background" in w for w in icon.warnings)
+
+
+def _ring_coverage(size: int = 64) -> np.ndarray:
+    """A square outline 4 px wide: 1 on the ink, 0 elsewhere."""
+    cov = np.zeros((size, size), np.float32)
+    cov[16:48, 16:48] = 1.0
+    cov[20:44, 20:44] = 0.0
+    return cov
+
+
+def test_light_ink_on_a_transparent_background_reads_its_opacity():
+    cov = _ring_coverage()
+    rgba = np.zeros((64, 64, 4), np.uint8)
+    rgba[..., :3] = 255  # white ink, for dark themes: over white it draws nothing
+    rgba[..., 3] = (cov * 255).astype(np.uint8)
+    icon = read_icon(png_bytes(rgba))
+    assert np.array_equal(icon.image >= 0.5, cov >= 0.5)
+    assert any("transparent" in w for w in icon.warnings)
+
+
+def test_dark_ink_on_a_transparent_background_needs_no_warning():
+    cov = _ring_coverage()
+    rgba = np.zeros((64, 64, 4), np.uint8)
+    rgba[..., 3] = (cov * 255).astype(np.uint8)
+    icon = read_icon(png_bytes(rgba))
+    assert np.array_equal(icon.image >= 0.5, cov >= 0.5)
+    assert icon.warnings == ()
+
+
+@pytest.mark.parametrize(
+    "ink, paper",
+    [((30, 90, 200), (255, 255, 255)), ((170, 170, 170), (255, 255, 255)), ((90, 90, 90), (235, 225, 205))],
+    ids=["blue ink", "light grey ink", "grey ink on tinted paper"],
+)
+def test_faint_or_coloured_ink_is_stretched_to_full_ink(ink, paper):
+    cov = _ring_coverage()
+    rgb = np.array(paper, np.float32) * (1 - cov[..., None]) + np.array(ink, np.float32) * cov[..., None]
+    icon = read_icon(png_bytes(rgb.round().astype(np.uint8)))
+    assert icon.image[18, 30] > 0.99 and icon.image[2, 2] < 0.01 and icon.image[32, 32] < 0.01
+    assert np.array_equal(icon.image >= 0.5, cov >= 0.5)
+
+
+def test_black_on_white_is_left_as_it_is():
+    cov = _ring_coverage()
+    cov[15, 16:48] = 0.3  # an anti-aliased edge row
+    icon = read_icon(png_bytes(((1 - cov) * 255).round().astype(np.uint8)))
+    assert np.allclose(icon.image, cov, atol=1.5 / 255)  # unchanged, to the 8-bit step
+
+
+def test_faint_specks_only_are_uniform():
+    img = np.full((64, 64), 255, np.uint8)
+    img[30:34, 30:34] = 225  # 12 % darker than the paper
+    with pytest.raises(InputError, match="uniform"):
+        read_icon(png_bytes(img))

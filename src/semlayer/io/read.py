@@ -152,6 +152,51 @@ def _common_stroke_width(root) -> float | None:
     return None
 
 
+UNIFORM_RANGE = 0.2
+"""Images whose ink coverage varies by less than this are uniform: nothing to decompose."""
+LEVELS_BELOW = 0.9
+"""Ink darker than the background by less than this (coloured or grey ink, a tinted
+background) is stretched so that the ink's core reads as full ink."""
+
+
+def bitmap_coverage(rgba: np.ndarray) -> tuple[np.ndarray, list[str]]:
+    """Ink coverage in [0, 1] ``(H, W)`` of an RGBA image (floats in [0, 1]), and warnings.
+
+    - Colours are composited over white; the coverage is one minus the luminance.
+    - Light ink on a transparent background (white icons for dark themes) composites to
+      nothing over white: its alpha is the coverage then.
+    - A dark background is inverted (light ink on dark), with a warning.
+    - Levels: the background (the border's median) reads as 0 and the ink's core (the
+      median of the pixels past halfway to the darkest) as 1, when they are less than
+      :data:`LEVELS_BELOW` apart: blue ink, grey ink, scans on tinted paper.
+
+    Raises :class:`~semlayer.errors.InputError` when no ink stands out of the background.
+    """
+    lum = rgba[..., 0] * 0.2126 + rgba[..., 1] * 0.7152 + rgba[..., 2] * 0.0722
+    alpha = rgba[..., 3]
+    coverage = 1.0 - (lum * alpha + (1.0 - alpha))  # composited over white
+    warnings: list[str] = []
+    if float(coverage.max() - coverage.min()) < UNIFORM_RANGE and float(alpha.max() - alpha.min()) >= UNIFORM_RANGE:
+        coverage = alpha.copy()
+        warnings.append("light ink on a transparent background; its opacity is read as the ink")
+    if float(coverage.max() - coverage.min()) < UNIFORM_RANGE:
+        raise InputError("image is uniform (no ink to decompose)")
+    border = np.concatenate([coverage[0], coverage[-1], coverage[:, 0], coverage[:, -1]])
+    if float(np.median(border)) > 0.5 and float(coverage.mean()) > 0.6:
+        coverage = 1.0 - coverage
+        border = 1.0 - border
+        warnings.append("image has a dark background; treated as light ink on dark, inverted")
+    back = float(np.median(border))
+    top = float(np.percentile(coverage, 99.9))
+    core = coverage[coverage > 0.5 * (back + top)]
+    ink = float(np.median(core)) if core.size else top
+    if ink - back < UNIFORM_RANGE:
+        raise InputError("image is uniform (no ink to decompose)")
+    if ink - back < LEVELS_BELOW:
+        coverage = np.clip((coverage - back) / (ink - back), 0.0, 1.0)
+    return coverage.astype(np.float32), warnings
+
+
 def _read_bitmap(data: bytes, config: RasterConfig) -> SourceIcon:
     from PIL import Image, UnidentifiedImageError
 
@@ -173,17 +218,7 @@ def _read_bitmap(data: bytes, config: RasterConfig) -> SourceIcon:
         raise InputError(f"image is too large (over {config.max_input_pixels:,} pixels)") from None
     except (UnidentifiedImageError, OSError, SyntaxError, ValueError) as exc:
         raise InputError(f"not a readable image ({exc})") from None
-    lum = rgba[..., 0] * 0.2126 + rgba[..., 1] * 0.7152 + rgba[..., 2] * 0.0722
-    alpha = rgba[..., 3]
-    gray = lum * alpha + (1.0 - alpha)  # composited over white
-    coverage = 1.0 - gray
-    warnings: list[str] = []
-    if float(coverage.max() - coverage.min()) < 0.2:
-        raise InputError("image is uniform (no ink to decompose)")
-    border = np.concatenate([coverage[0], coverage[-1], coverage[:, 0], coverage[:, -1]])
-    if float(np.median(border)) > 0.5 and float(coverage.mean()) > 0.6:
-        coverage = 1.0 - coverage
-        warnings.append("image has a dark background; treated as light ink on dark, inverted")
+    coverage, warnings = bitmap_coverage(rgba)
     return SourceIcon(
         kind="raster",
         view_box=(0.0, 0.0, float(w), float(h)),

@@ -117,9 +117,22 @@ def _read_svg(data: bytes) -> SourceIcon:
     )
 
 
+def _light(color: str) -> bool:
+    """A paint light enough to be a face of line art, not ink (``#fff``, ``white`` ...)."""
+    from svgelements import Color
+
+    try:
+        c = Color(color.strip())
+    except (ValueError, TypeError):
+        return False
+    if getattr(c, "value", None) is None or c.alpha < 255:
+        return False
+    return 0.2126 * c.red + 0.7152 * c.green + 0.0722 * c.blue >= 0.5 * 255
+
+
 def _common_stroke_width(root) -> float | None:
     """The stroke width shared by every stroked element, when the SVG is pure line art
-    (strokes, no filled shapes, no transforms that scale); else ``None``."""
+    (strokes, no shapes filled with ink: light faces are fine; no transforms); else ``None``."""
     widths: set[float] = set()
     shapes = {"path", "rect", "circle", "ellipse", "line", "polyline", "polygon"}
 
@@ -138,7 +151,7 @@ def _common_stroke_width(root) -> float | None:
             return False
         if local_name(elem.tag) in shapes:
             stroked = style.get("stroke", "none") not in ("none", "transparent")
-            filled = style.get("fill", "black") not in ("none", "transparent")
+            filled = style.get("fill", "black") not in ("none", "transparent") and not _light(style.get("fill", "black"))
             if filled or not stroked:
                 return False
             width = _length(style.get("stroke-width", "1"))

@@ -3,6 +3,10 @@
 No DTD entities (so no entity expansion and no external entities), no references to other
 files or URLs (``href``, ``url(...)``, CSS ``@import``), no scripts. Every violation found is
 reported in one :class:`~semlayer.errors.InputError`.
+
+Style sheets (``<style>``, as design tools export them: ``.cls-1{fill:none;stroke:#000}``)
+are inlined into each element's ``style`` attribute, so that every reader of the tree (the
+renderer, the stroke-width reader, the curve reader) sees the same paint.
 """
 
 from __future__ import annotations
@@ -52,7 +56,78 @@ def parse_svg(data: bytes) -> tuple[ET.Element, list[str]]:
     _check(root, problems, warnings)
     if problems:
         raise InputError("unsafe or unsupported SVG: " + "; ".join(sorted(set(problems))))
+    inline_css(root, warnings)
     return root, warnings
+
+
+_CSS_COMMENT = re.compile(r"/\*.*?\*/", re.DOTALL)
+_CSS_AT_BLOCK = re.compile(r"@[\w-]+[^{;]*(\{(?:[^{}]|\{[^{}]*\})*\}|;)")
+_CSS_RULE = re.compile(r"([^{}]+)\{([^{}]*)\}")
+_CSS_SIMPLE = re.compile(r"^(\*|[A-Za-z][\w-]*)?((?:[.#][A-Za-z_-][\w-]*)*)$")
+_CSS_PART = re.compile(r"([.#])([A-Za-z_-][\w-]*)")
+
+
+def _css_rules(text: str, warnings: list[str]) -> list[tuple[tuple[int, int, int], int, str, set[str], str | None, str]]:
+    """``(specificity, source order, type or '*', classes, id, declarations)`` of each
+    simple selector of a style sheet. Selectors with combinators, attributes or pseudo
+    classes, and at-rules (``@media``, ``@font-face``), are left out with a warning."""
+    text = _CSS_COMMENT.sub(" ", text)
+    def warn(message: str) -> None:
+        if message not in warnings:
+            warnings.append(message)
+
+    for at in _CSS_AT_BLOCK.finditer(text):
+        warn(f"ignored CSS {at.group(0).split()[0].rstrip('{;')} rule")
+    text = _CSS_AT_BLOCK.sub(" ", text)
+    rules = []
+    for m in _CSS_RULE.finditer(text):
+        decls = m.group(2).strip()
+        for sel in m.group(1).split(","):
+            sel = sel.strip()
+            simple = _CSS_SIMPLE.match(sel)
+            if not sel or simple is None or not (simple.group(1) or simple.group(2)):
+                if sel:
+                    warn(f"ignored CSS selector {sel[:40]!r} (only type, class and id selectors)")
+                continue
+            kind = simple.group(1) or "*"
+            parts = _CSS_PART.findall(simple.group(2))
+            classes = {name for mark, name in parts if mark == "."}
+            ids = {name for mark, name in parts if mark == "#"}
+            if len(ids) > 1:
+                continue  # matches nothing
+            spec = (len(ids), len(classes), int(kind != "*"))
+            rules.append((spec, len(rules), kind, classes, next(iter(ids), None), decls))
+    return rules
+
+
+def inline_css(root: ET.Element, warnings: list[str]) -> None:
+    """Apply the document's ``<style>`` sheets to its elements and remove them: each
+    element's matching declarations, in order of specificity and then of source, go before
+    its own ``style`` attribute (which wins, as in CSS). ``!important`` is dropped."""
+    sheets = [el for el in root.iter() if local_name(el.tag) == "style"]
+    if not sheets:
+        return
+    text = "\n".join(el.text or "" for el in sheets)
+    for parent in list(root.iter()):
+        for child in list(parent):
+            if local_name(child.tag) == "style":
+                parent.remove(child)
+    rules = sorted(_css_rules(text, warnings))
+    if not rules:
+        return
+    for el in root.iter():
+        tag = local_name(el.tag)
+        classes = set(el.get("class", "").split())
+        own_id = el.get("id")
+        decls = [
+            d
+            for _, _, kind, need, ident, d in rules
+            if (kind == "*" or kind == tag) and need <= classes and (ident is None or ident == own_id)
+        ]
+        if decls:
+            own = el.get("style", "").strip()
+            merged = ";".join(d.strip().strip(";") for d in decls + [own] if d.strip().strip(";"))
+            el.set("style", merged.replace("!important", ""))
 
 
 def _check(elem: ET.Element, problems: list[str], warnings: list[str]) -> None:

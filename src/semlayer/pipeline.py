@@ -85,10 +85,11 @@ def decompose(source: str | Path | bytes, *, config: PipelineConfig | None = Non
         layers = _undrawn_ink_layers(drawing, layers, vectorizer)
         # An icon the line-art reading cannot reproduce (a solid glyph whose white details
         # were read as faces inside very thick strokes) is drawn as its solid shapes.
-        solid = _solid_reading(drawing, layers, vectorizer) if config.vectorize.solid_reading else None
+        off_domain = _domain_warnings(drawing, visible)
+        solid = _solid_reading(drawing, layers, vectorizer, off_domain=bool(off_domain)) if config.vectorize.solid_reading else None
 
     warnings = list(drawing.warnings)
-    warnings.extend(_domain_warnings(drawing, visible))
+    warnings.extend(off_domain)
     if solid is not None:
         layers, visible, note = solid
         warnings.append(note)
@@ -182,6 +183,9 @@ SOLID_READING_BELOW = 0.85
 """Below this fidelity (:func:`ink_fidelity`) of the line-art reading, the solid reading is
 tried, and taken when it reproduces the input better by :data:`SOLID_READING_GAIN`.
 Line-art icons stay far above it (lucide's worst of 200: 0.887; the tuning cases' worst: 0.94)."""
+SOLID_READING_BELOW_OFF_DOMAIN = 0.95
+"""The same for an icon that does not look like line art at all (:func:`_domain_warnings`:
+ink over 45 % of the canvas, or no closed face): solid glyphs with white details."""
 SOLID_READING_GAIN = 0.05
 
 
@@ -203,18 +207,19 @@ def ink_fidelity(drawing, layers: tuple[Layer, ...]) -> float:
     return int(np.count_nonzero(drawn & drawing.ink)) / union if union else 1.0
 
 
-def _solid_reading(drawing, layers: tuple[Layer, ...], vectorizer):
+def _solid_reading(drawing, layers: tuple[Layer, ...], vectorizer, *, off_domain: bool = False):
     """``(layers, visible parts, warning)`` of the solid reading (each 8-connected piece of
     ink one all-ink part, drawn by its filled outline, holes kept), when the line-art
-    reading's fidelity is below :data:`SOLID_READING_BELOW` and the solid reading's beats
-    it by :data:`SOLID_READING_GAIN`; else ``None``."""
+    reading's fidelity is below :data:`SOLID_READING_BELOW` (``off_domain``:
+    :data:`SOLID_READING_BELOW_OFF_DOMAIN`) and the solid reading's beats it by
+    :data:`SOLID_READING_GAIN`; else ``None``."""
     import numpy as np
     from scipy import ndimage
 
     from semlayer.types import AmodalPart, VisiblePart
 
     fidelity = ink_fidelity(drawing, layers)
-    if fidelity >= SOLID_READING_BELOW:
+    if fidelity >= (SOLID_READING_BELOW_OFF_DOMAIN if off_domain else SOLID_READING_BELOW):
         return None
     labels, n = ndimage.label(drawing.ink, structure=np.ones((3, 3), bool))
     if n == 0:

@@ -254,3 +254,30 @@ def test_line_art_is_never_given_the_solid_reading(monkeypatch):
     icon = pipeline.decompose(data)
     assert [layer.part.kind for layer in icon.layers] == ["closed", "closed"]
     assert not any("solid shape" in w for w in icon.warnings)
+
+
+SOLID_BUS = (
+    b'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 16 16"><path fill-rule="evenodd" d="M4 0h8a3 3 0 0 1 3 3'
+    b"v9a2 2 0 0 1-1 1.7V16h-3v-2H5v2H2v-2.3A2 2 0 0 1 1 12V3a3 3 0 0 1 3-3zM3.5 2.5v4.5Q8 6 12.5 7V2.5zM4 9.5"
+    b'a1 1 0 1 0 0 2a1 1 0 1 0 0-2zM12 9.5a1 1 0 1 0 0 2a1 1 0 1 0 0-2zM7 9.8h2a.7.7 0 0 1 0 1.4H7a.7.7 0 0 1 0-1.4z"/></svg>'
+)
+
+
+def test_a_glyph_that_is_not_line_art_takes_the_solid_reading_sooner():
+    """A solid bus front (ink over 60 % of the canvas, white window and lights cut out): its
+    line-art reading draws 88 % of the ink, above the line-art threshold, but the icon does
+    not look like line art, so the solid reading (one filled part, holes kept) is taken."""
+    from dataclasses import replace
+
+    from semlayer.config import PipelineConfig
+    from semlayer.pipeline import SOLID_READING_BELOW, decompose, ink_fidelity
+
+    off = PipelineConfig()
+    off = replace(off, vectorize=replace(off.vectorize, solid_reading=False))
+    line_art = decompose(SOLID_BUS, config=off)
+    assert SOLID_READING_BELOW <= ink_fidelity(line_art.drawing, line_art.layers) < 0.92
+    icon = decompose(SOLID_BUS)
+    assert ink_fidelity(icon.drawing, icon.layers) > 0.99
+    assert [layer.part.kind for layer in icon.layers] == ["thin"] and icon.layers[0].path.filled
+    assert any("solid shape" in w for w in icon.warnings)
+    assert any("does not look like line art" in w for w in icon.warnings)

@@ -101,8 +101,8 @@ def preview_png(icon: LayeredIcon) -> bytes:
     canvas.translate(-ox, -oy)
     for k, layer in enumerate(icon.layers):
         path = skia_path(layer.path)
-        if layer.path.closed:
-            canvas.drawPath(path, skia.Paint(AntiAlias=True, Color=_colour(k, 90)))
+        if layer.path.closed:  # ink drawn by its filled outline (solid parts) nearly opaque
+            canvas.drawPath(path, skia.Paint(AntiAlias=True, Color=_colour(k, 220 if layer.path.filled else 90)))
         if not layer.path.filled:
             canvas.drawPath(path, stroke)
     canvas.restore()
@@ -133,8 +133,8 @@ def preview_png(icon: LayeredIcon) -> bytes:
         canvas.scale(scale * small, scale * small)
         canvas.translate(-ox - drawing.canvas.scale * w / 2, -oy - drawing.canvas.scale * h / 2)
         path = skia_path(layer.path)
-        if layer.path.filled:
-            canvas.drawPath(path, skia.Paint(AntiAlias=True, Color=skia.ColorBLACK))
+        if layer.path.filled:  # solid ink: its own colour, so that the layers stay apart
+            canvas.drawPath(path, skia.Paint(AntiAlias=True, Color=_colour(k, 255)))
         else:
             if layer.path.closed:
                 canvas.drawPath(path, skia.Paint(AntiAlias=True, Color=_colour(k, 235)))

@@ -65,3 +65,51 @@ def test_a_styled_export_reads_like_its_presentation_attribute_twin():
 def test_no_style_sheet_leaves_the_tree_alone():
     svg = b'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 10 10"><rect width="5" height="5" style="fill:#000"/></svg>'
     assert _styles(svg) == {"rect": "fill:#000"}
+
+
+def _ink(svg: bytes, size: int = 96) -> np.ndarray:
+    icon = read_icon(svg)
+    return render_svg(icon.svg_bytes, make_canvas(icon.view_box, size)) >= 0.5
+
+
+SQUARE = b'<rect x="3" y="3" width="12" height="12" rx="2" fill="#fff" stroke="#000" stroke-width="2"/>'
+
+
+def test_a_symbol_and_a_plain_href_use_draw_like_their_copies():
+    head = b'<svg xmlns="http://www.w3.org/2000/svg" xmlns:xlink="http://www.w3.org/1999/xlink" viewBox="0 0 24 24">'
+    twin = head + SQUARE + b'<circle cx="15" cy="15" r="4" fill="none" stroke="#000" stroke-width="2"/></svg>'
+    symbol = (
+        head + b'<symbol id="s" viewBox="0 0 10 10"><circle cx="5" cy="5" r="5" fill="none" stroke="#000" '
+        b'stroke-width="2.5"/></symbol>' + SQUARE + b'<use xlink:href="#s" x="11" y="11" width="8" height="8"/></svg>'
+    )
+    plain = (
+        head + b'<defs><circle id="c" r="4" fill="none" stroke="#000" stroke-width="2"/></defs>' + SQUARE
+        + b'<use href="#c" x="15" y="15"/></svg>'
+    )
+    want = _ink(twin)
+    for svg in (symbol, plain):
+        got = _ink(svg)
+        assert np.count_nonzero(got ^ want) <= 0.02 * np.count_nonzero(want)
+        curves = read_curves(read_icon(svg).svg_bytes)
+        assert len(curves) == 2  # the square and the circle, once each
+    root, _ = parse_svg(plain)
+    assert not [el for el in root.iter() if local_name(el.tag) == "use"]
+
+
+def test_use_references_to_themselves_or_bombs_are_refused_and_missing_ones_warned():
+    import pytest
+
+    from semlayer.errors import InputError
+
+    head = b'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 24 24">'
+    loop = head + b'<g id="g"><rect width="5" height="5" stroke="#000"/><use href="#g" x="1"/></g></svg>'
+    with pytest.raises(InputError, match="refers to itself"):
+        parse_svg(loop)
+    tens = b'<path id="a" d="M1 1h1" stroke="#000"/>'
+    for name, ref in zip("bcde", "abcd"):
+        tens += f'<g id="{name}">'.encode() + f'<use href="#{ref}"/>'.encode() * 10 + b"</g>"
+    bomb = head + b"<defs>" + tens + b'</defs><use href="#e"/><use href="#e"/><use href="#e"/></svg>'
+    with pytest.raises(InputError, match="elements once <use>"):
+        parse_svg(bomb)
+    _, warnings = parse_svg(head + SQUARE + b'<use href="#nothing"/></svg>')
+    assert any("missing element" in w for w in warnings)

@@ -147,8 +147,8 @@ def _common_stroke_width(root) -> float | None:
                     k, v = decl.split(":", 1)
                     if k.strip() in ("fill", "stroke", "stroke-width"):
                         style[k.strip()] = v.strip()
-        if "transform" in elem.attrib:
-            return False
+        if "transform" in elem.attrib or (local_name(elem.tag) == "svg" and elem is not root):
+            return False  # scaled (a transform, a nested viewport): the width is not as written
         if local_name(elem.tag) in shapes:
             stroked = style.get("stroke", "none") not in ("none", "transparent")
             filled = style.get("fill", "black") not in ("none", "transparent") and not _light(style.get("fill", "black"))

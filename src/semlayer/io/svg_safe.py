@@ -4,6 +4,10 @@ No DTD entities (so no entity expansion and no external entities), no references
 files or URLs (``href``, ``url(...)``, CSS ``@import``), no scripts. Every violation found is
 reported in one :class:`~semlayer.errors.InputError`.
 
+``<use>`` elements are replaced by copies of what they refer to (a ``<symbol>`` becomes a
+nested ``<svg>`` with its viewBox), so that every reader draws them alike; references to
+themselves, and copies that would grow the document past :data:`MAX_ELEMENTS`, are refused.
+
 Style sheets (``<style>``, as design tools export them: ``.cls-1{fill:none;stroke:#000}``)
 are inlined into each element's ``style`` attribute, so that every reader of the tree (the
 renderer, the stroke-width reader, the curve reader) sees the same paint.
@@ -21,6 +25,9 @@ XLINK_NS = "http://www.w3.org/1999/xlink"
 _URL = re.compile(r"url\(\s*['\"]?\s*([^'\")\s]*)", re.IGNORECASE)
 _DROP = {"script", "foreignObject", "filter", "metadata"}
 _UNSUPPORTED = {"image", "text"}
+MAX_ELEMENTS = 20_000
+"""Elements a document may have once its ``<use>`` references are expanded (a use bomb)."""
+MAX_USE_DEPTH = 16
 
 
 def local_name(tag: str) -> str:
@@ -57,7 +64,79 @@ def parse_svg(data: bytes) -> tuple[ET.Element, list[str]]:
     if problems:
         raise InputError("unsafe or unsupported SVG: " + "; ".join(sorted(set(problems))))
     inline_css(root, warnings)
+    expand_uses(root, warnings)
     return root, warnings
+
+
+_USE_OWN = {"x", "y", "width", "height", "href", "id", "transform"}
+
+
+def expand_uses(root: ET.Element, warnings: list[str]) -> None:
+    """Replace every ``<use>`` (outside ``<defs>`` and ``<symbol>``) by a ``<g>`` holding a
+    copy of its target: the use's transform, then its ``x``/``y`` offset; its other
+    attributes (paint) inherited by the copy. A ``<symbol>`` target becomes a nested
+    ``<svg>`` of the use's width and height with the symbol's viewBox. Ids are dropped
+    from copies, and the symbols themselves afterwards. Unknown targets draw nothing (a warning); a use that refers to itself,
+    uses nested deeper than :data:`MAX_USE_DEPTH`, or more than :data:`MAX_ELEMENTS`
+    elements in all raise :class:`InputError`."""
+    import copy
+
+    ids = {el.get("id"): el for el in root.iter() if el.get("id")}
+    count = [sum(1 for _ in root.iter())]
+
+    def href(el: ET.Element) -> str:
+        return (el.get(f"{{{XLINK_NS}}}href") or el.get("href") or "").strip()
+
+    def instance(use: ET.Element, chain: tuple[str, ...]) -> ET.Element | None:
+        ref = href(use)[1:]
+        target = ids.get(ref)
+        if target is None:
+            warnings.append(f"<use> refers to a missing element {ref[:40]!r}; it draws nothing")
+            return None
+        if ref in chain:
+            raise InputError(f"unsafe or unsupported SVG: <use> refers to itself (#{ref[:40]})")
+        if len(chain) >= MAX_USE_DEPTH:
+            raise InputError(f"unsafe or unsupported SVG: <use> nested more than {MAX_USE_DEPTH} deep")
+        group = ET.Element(f"{{{SVG_NS}}}g", {k: v for k, v in use.attrib.items() if local_name(k) not in _USE_OWN})
+        moves = [use.get("transform", "").strip()]
+        if use.get("x", "0").strip() not in ("0", "") or use.get("y", "0").strip() not in ("0", ""):
+            moves.append(f"translate({use.get('x', '0')} {use.get('y', '0')})")
+        if any(moves):
+            group.set("transform", " ".join(m for m in moves if m))
+        if local_name(target.tag) == "symbol":
+            inner = ET.Element(f"{{{SVG_NS}}}svg", {k: v for k, v in target.attrib.items() if k in ("viewBox", "preserveAspectRatio")})
+            inner.set("width", use.get("width", "100%"))
+            inner.set("height", use.get("height", "100%"))
+            inner.extend(copy.deepcopy(list(target)))
+        else:
+            inner = copy.deepcopy(target)
+        for el in inner.iter():
+            el.attrib.pop("id", None)
+        group.append(inner)
+        count[0] += sum(1 for _ in group.iter())
+        if count[0] > MAX_ELEMENTS:
+            raise InputError(f"unsafe or unsupported SVG: over {MAX_ELEMENTS:,} elements once <use> references are expanded")
+        expand(group, chain + (ref,))
+        return group
+
+    def expand(parent: ET.Element, chain: tuple[str, ...]) -> None:
+        for k, child in enumerate(list(parent)):
+            name = local_name(child.tag)
+            if name in ("defs", "symbol"):
+                continue
+            if name == "use":
+                parent.remove(child)
+                made = instance(child, chain)
+                if made is not None:
+                    parent.insert(k, made)
+            else:  # a use inside the element it refers to refers to itself
+                expand(child, chain + ((child.get("id"),) if child.get("id") else ()))
+
+    expand(root, ((root.get("id"),) if root.get("id") else ()))
+    for parent in list(root.iter()):  # symbols draw only through uses, now expanded
+        for child in list(parent):
+            if local_name(child.tag) == "symbol":
+                parent.remove(child)
 
 
 _CSS_COMMENT = re.compile(r"/\*.*?\*/", re.DOTALL)

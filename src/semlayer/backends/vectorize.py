@@ -63,11 +63,14 @@ CORNER_WINDOW = 2.5
 OUTLINE_CORNER_WINDOW = 0.9
 """Completed outline rings: corner window in stroke widths (their corners are arcs of radius
 ``w / 2``, about 0.8 w long for a right angle)."""
-MERGE_TOLERANCE = 0.4
+MERGE_TOLERANCE = 0.5
 """Fitted neighbours are merged where one cubic stays within this of both: the fit's
 tolerance holds per vertex, and its greedy splits leave more nodes than potrace needs. On
-``cache/tune6`` (PNG input) 0 / 0.2 / 0.3 / 0.4 / 0.5 px left 85 / 87 / 88 / 91 / 96 % of
-the parts with at most potrace's nodes at 96.9 / 96.9 / 96.8 / 96.8 / 96.6 % fidelity."""
+``cache/tune6`` (PNG input, the pipeline as it was then) 0 / 0.2 / 0.3 / 0.4 / 0.5 px left
+85 / 87 / 88 / 91 / 96 % of the parts with at most potrace's nodes at 96.9 / 96.9 / 96.8 /
+96.8 / 96.6 % fidelity. Measured again later: 0.4 / 0.5 / 0.55 / 0.7 px, 89.5 / 93.9 / 95.2
+/ 97.5 % of the parts at 96.86 / 96.69 / 96.60 / 96.23 % fidelity (visible mIoU 94.48 /
+94.46 / 94.43 / 94.37)."""
 CORNER_CUT = 1.0
 """Vertices within ``CORNER_CUT / cos(turn / 2)`` of a corner (smoothed away by the grid)
 are replaced by the intersection of the two sides' lines (at most 3 times this)."""

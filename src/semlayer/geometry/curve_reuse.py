@@ -133,8 +133,11 @@ MEET_NEWTON_STEPS = 12
 CORNER_INK = 0.5
 """An extension corner on ink at least this dark is a corner of the drawing (the ring,
 built from the face's outline, rounds it by up to ``w/2 (1/sin(angle/2) - 1)``)."""
-BRIDGE_TOLERANCE = 0.5
-"""A single G1 cubic bridges a gap when the ring's points lie within this of it ..."""
+BRIDGE_TOLERANCE = 1.2
+"""A single G1 cubic bridges a gap when the ring's points lie within this of it ...
+(pixels; the ring is the completer's estimate of a hidden outline. Measured on the tuning
+cases, 0.5 -> 1.2 with :data:`COMPACT_TOLERANCE` 0.3 -> 0.8: parts at or under potrace's
+node count 86.1 -> 90.1 %, fidelity and the amodal scores unchanged to 0.02 points.)"""
 BRIDGE_TOLERANCE_PER_WIDTH = 0.05
 """... plus this share of the stroke width; else it is split (see :func:`_bridge`)."""
 BRIDGE_MAX_DEPTH = 4
@@ -144,7 +147,7 @@ TANGENT_STEP = 2
 PROJECT_NEWTON_STEPS = 4
 DISTANCE_SAMPLES = 16
 """Samples per cubic when distances to curves are measured (tolerance checks)."""
-COMPACT_TOLERANCE = 0.3
+COMPACT_TOLERANCE = 0.8
 """Consecutive bridge cubics are merged into one where it stays within this of them."""
 COLLINEAR_TOLERANCE = 0.02
 """Consecutive straight segments whose shared end lies within this of the line through

@@ -168,3 +168,50 @@ def test_faint_specks_only_are_uniform():
     img[30:34, 30:34] = 225  # 12 % darker than the paper
     with pytest.raises(InputError, match="uniform"):
         read_icon(png_bytes(img))
+
+
+def _wrapped(png: bytes, image_attrs: str, view_box: str = "0 0 24 24", extra: str = "") -> bytes:
+    import base64
+
+    href = "data:image/png;base64," + base64.b64encode(png).decode()
+    return (
+        f'<svg xmlns="http://www.w3.org/2000/svg" xmlns:xlink="http://www.w3.org/1999/xlink" viewBox="{view_box}">'
+        f'<image {image_attrs} xlink:href="{href}"/>{extra}</svg>'
+    ).encode()
+
+
+def test_an_svg_that_wraps_a_bitmap_is_read_as_that_bitmap_in_its_view_box():
+    cov = _ring_coverage()
+    png = png_bytes(((1 - cov) * 255).astype(np.uint8))
+    icon = read_icon(_wrapped(png, 'x="0" y="0" width="24" height="24"'))
+    assert icon.kind == "raster" and icon.view_box == (0.0, 0.0, 24.0, 24.0)
+    assert np.array_equal(icon.image >= 0.5, cov >= 0.5)
+    assert any("wraps a bitmap" in w for w in icon.warnings)
+    # In the right half of a 48 x 24 box (meet, centred): the ring sits there, at 64 px per 24 units.
+    icon = read_icon(_wrapped(png, 'x="24" y="0" width="24" height="24"', view_box="0 0 48 24"))
+    assert icon.image.shape == (64, 128)
+    assert not (icon.image[:, :64] >= 0.5).any()
+    assert np.array_equal(icon.image[:, 64:] >= 0.5, cov >= 0.5)
+
+
+@pytest.mark.parametrize(
+    "extra, attrs, message",
+    [
+        ('<rect width="5" height="5"/>', 'width="24" height="24"', "only alone"),
+        ("", 'width="24" height="24" transform="rotate(10)"', "transformed"),
+    ],
+    ids=["next to vector shapes", "transformed"],
+)
+def test_wrapped_bitmaps_that_cannot_be_placed_are_refused(extra, attrs, message):
+    png = png_bytes(((1 - _ring_coverage()) * 255).astype(np.uint8))
+    with pytest.raises(InputError, match=message):
+        read_icon(_wrapped(png, attrs, extra=extra))
+
+
+def test_an_image_that_is_not_an_embedded_png_or_jpeg_is_refused():
+    svg = b'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 24 24"><image href="icon.png" width="24" height="24"/></svg>'
+    with pytest.raises(InputError, match="not supported|external"):
+        read_icon(svg)
+    bad = b'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 24 24"><image href="data:image/png;base64,AAAA" width="24" height="24"/></svg>'
+    with pytest.raises(InputError, match="not a readable image"):
+        read_icon(bad)

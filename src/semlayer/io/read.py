@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import io
+import math
 import re
 from pathlib import Path
 
@@ -69,7 +70,7 @@ def read_icon(source: str | Path | bytes, *, config: RasterConfig | None = None)
     kind = sniff(data, name)
     try:
         if kind == "svg":
-            return _read_svg(data)
+            return _read_svg(data, config)
         return _read_bitmap(data, config)
     except InputError as exc:
         if name != "<bytes>" and not str(exc).startswith(name):
@@ -92,8 +93,8 @@ def _length(value: str | None) -> float | None:
     return number * factor if factor else None
 
 
-def _read_svg(data: bytes) -> SourceIcon:
-    root, warnings = parse_svg(data)
+def _read_svg(data: bytes, config: RasterConfig | None = None) -> SourceIcon:
+    root, warnings = parse_svg(data, images=True)
     view_box = None
     if "viewBox" in root.attrib:
         nums = [float(v) for v in _NUMBER.findall(root.attrib["viewBox"])]
@@ -107,6 +108,9 @@ def _read_svg(data: bytes) -> SourceIcon:
             warnings.append("SVG has no viewBox; using its width and height")
     if view_box is None:
         raise InputError("SVG has neither a viewBox nor a width and height")
+    images = [el for el in root.iter() if local_name(el.tag) == "image"]
+    if images:
+        return _read_embedded_bitmap(root, images, view_box, warnings, config or RasterConfig())
     stroke = _common_stroke_width(root)
     return SourceIcon(
         kind="svg",
@@ -128,6 +132,74 @@ def _light(color: str) -> bool:
     if getattr(c, "value", None) is None or c.alpha < 255:
         return False
     return 0.2126 * c.red + 0.7152 * c.green + 0.0722 * c.blue >= 0.5 * 255
+
+
+_DRAWN = {"path", "rect", "circle", "ellipse", "line", "polyline", "polygon", "use"}
+
+
+def _read_embedded_bitmap(root, images, view_box, warnings, config: RasterConfig) -> SourceIcon:
+    """An SVG that only wraps a bitmap (one ``<image>`` with a PNG or JPEG ``data:`` URI):
+    the bitmap, read as a bitmap input and placed in the SVG's viewBox (its ``x``, ``y``,
+    ``width``, ``height`` and ``preserveAspectRatio``), so that the output keeps the SVG's
+    user units. Bitmaps next to vector shapes, several bitmaps and transformed ones are
+    refused."""
+    import base64
+    import binascii
+
+    from PIL import Image
+
+    from semlayer.io.svg_safe import embedded_image_href
+
+    if len(images) > 1 or any(local_name(el.tag) in _DRAWN for el in root.iter()):
+        raise InputError("unsafe or unsupported SVG: embedded bitmaps are supported only alone (one <image>, no vector shapes)")
+    image = images[0]
+    parents = {child: parent for parent in root.iter() for child in parent}
+    node = image
+    while node is not None:
+        if node.get("transform") or (node is not root and local_name(node.tag) == "svg"):
+            raise InputError("unsafe or unsupported SVG: a transformed or nested embedded bitmap")
+        node = parents.get(node)
+    href = embedded_image_href(image)
+    try:
+        payload = base64.b64decode(href.split(",", 1)[1], validate=False)
+    except (binascii.Error, ValueError):
+        raise InputError("embedded bitmap: invalid base64 data") from None
+    icon = _read_bitmap(payload, config)
+    cov = icon.image
+    ih, iw = cov.shape
+    vx, vy, vw, vh = view_box
+    x, y = (_length(image.get(k)) or 0.0 for k in ("x", "y"))
+    w = _length(image.get("width")) or float(iw)
+    h = _length(image.get("height")) or float(ih)
+    aspect = (image.get("preserveAspectRatio") or "xMidYMid meet").split()
+    if aspect[0] != "none":  # meet (slice is read as meet): the bitmap fits the box, aligned
+        k = min(w / iw, h / ih)
+        dw, dh = w - k * iw, h - k * ih
+        ax, ay = aspect[0][1:4].lower(), aspect[0][5:8].lower()
+        x += {"min": 0.0, "mid": dw / 2, "max": dw}.get(ax, dw / 2)
+        y += {"min": 0.0, "mid": dh / 2, "max": dh}.get(ay, dh / 2)
+        w, h = k * iw, k * ih
+    if w <= 0 or h <= 0:
+        raise InputError("embedded bitmap has no area")
+    # A coverage bitmap of the whole viewBox at the bitmap's own density (capped).
+    density = min(iw / w, ih / h)
+    density = min(density, math.sqrt(config.max_input_pixels / (vw * vh)))
+    cw, ch = max(8, int(round(vw * density))), max(8, int(round(vh * density)))
+    sx, sy = cw / vw, ch / vh
+    left, top = (x - vx) * sx, (y - vy) * sy
+    pw, ph = max(1, int(round(w * sx))), max(1, int(round(h * sy)))
+    placed = Image.fromarray(cov).resize((pw, ph), Image.BILINEAR)
+    canvas = Image.new("F", (cw, ch), 0.0)
+    canvas.paste(placed, (int(round(left)), int(round(top))))
+    coverage = np.asarray(canvas, dtype=np.float32)
+    if not coverage.any():
+        raise InputError("embedded bitmap lies outside the viewBox")
+    return SourceIcon(
+        kind="raster",
+        view_box=view_box,
+        image=np.clip(coverage, 0.0, 1.0),
+        warnings=tuple(warnings) + icon.warnings + ("the SVG wraps a bitmap; it is read as a bitmap",),
+    )
 
 
 def _common_stroke_width(root) -> float | None:

@@ -34,12 +34,13 @@ def local_name(tag: str) -> str:
     return tag.rsplit("}", 1)[-1] if isinstance(tag, str) else ""
 
 
-def parse_svg(data: bytes) -> tuple[ET.Element, list[str]]:
+def parse_svg(data: bytes, *, images: bool = False) -> tuple[ET.Element, list[str]]:
     """Parse and sanitize an SVG document.
 
     Returns the root element (a fresh tree, safe to hand to a renderer) and warnings.
     Raises :class:`InputError` for malformed XML, entities, external references and
-    unsupported elements.
+    unsupported elements. ``images``: ``<image>`` elements that embed a PNG or JPEG as a
+    ``data:`` URI are kept (for the reader of bitmaps wrapped in an SVG); others are refused.
     """
     import defusedxml
     import defusedxml.ElementTree as DET
@@ -60,7 +61,7 @@ def parse_svg(data: bytes) -> tuple[ET.Element, list[str]]:
         raise InputError(f"not an SVG document: the root element is <{local_name(root.tag)}>")
     problems: list[str] = []
     warnings: list[str] = []
-    _check(root, problems, warnings)
+    _check(root, problems, warnings, images=images)
     if problems:
         raise InputError("unsafe or unsupported SVG: " + "; ".join(sorted(set(problems))))
     inline_css(root, warnings)
@@ -209,7 +210,15 @@ def inline_css(root: ET.Element, warnings: list[str]) -> None:
             el.set("style", merged.replace("!important", ""))
 
 
-def _check(elem: ET.Element, problems: list[str], warnings: list[str]) -> None:
+EMBEDDED_IMAGE = re.compile(r"^\s*data:image/(png|jpeg|jpg);base64,", re.IGNORECASE)
+
+
+def embedded_image_href(elem: ET.Element) -> str:
+    """The ``href`` (or ``xlink:href``) of an element, stripped."""
+    return (elem.get(f"{{{XLINK_NS}}}href") or elem.get("href") or "").strip()
+
+
+def _check(elem: ET.Element, problems: list[str], warnings: list[str], *, images: bool = False) -> None:
     for child in list(elem):
         name = local_name(child.tag)
         if not isinstance(child.tag, str):  # comments, processing instructions
@@ -219,10 +228,12 @@ def _check(elem: ET.Element, problems: list[str], warnings: list[str]) -> None:
             elem.remove(child)
             warnings.append(f"ignored <{name}> element")
             continue
+        if name == "image" and images and EMBEDDED_IMAGE.match(embedded_image_href(child)):
+            continue
         if name in _UNSUPPORTED:
             problems.append(f"<{name}> elements are not supported")
             continue
-        _check(child, problems, warnings)
+        _check(child, problems, warnings, images=images)
     for key, value in elem.attrib.items():
         attr = local_name(key)
         if attr == "href" and not value.strip().startswith("#"):

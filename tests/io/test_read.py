@@ -215,3 +215,14 @@ def test_an_image_that_is_not_an_embedded_png_or_jpeg_is_refused():
     bad = b'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 24 24"><image href="data:image/png;base64,AAAA" width="24" height="24"/></svg>'
     with pytest.raises(InputError, match="not a readable image"):
         read_icon(bad)
+
+
+def test_black_strokes_around_large_grey_fills_are_not_stretched():
+    """Two tones: a big dark grey face (60 % ink) inside black strokes; the grey is not
+    mistaken for the ink's core, so a light grey (35 %) elsewhere stays paper."""
+    cov = np.zeros((64, 64), np.float32)
+    cov[4:60, 4:60] = 0.6
+    cov[8:56, 8:56][::6] = 1.0  # black stripes, a tenth of the dark pixels
+    cov[60:63, 4:60] = 0.35
+    icon = read_icon(png_bytes(((1 - cov) * 255).round().astype(np.uint8)))
+    assert np.allclose(icon.image, cov, atol=1.5 / 255)

@@ -252,7 +252,8 @@ def bitmap_coverage(rgba: np.ndarray) -> tuple[np.ndarray, list[str]]:
       nothing over white: its alpha is the coverage then.
     - A dark background is inverted (light ink on dark), with a warning.
     - Levels: the background (the border's median) reads as 0 and the ink's core (the
-      median of the pixels past halfway to the darkest) as 1, when they are less than
+      90th percentile of the pixels past halfway to the darkest: black strokes around
+      large dark grey fills still read as black) as 1, when they are less than
       :data:`LEVELS_BELOW` apart: blue ink, grey ink, scans on tinted paper.
 
     Raises :class:`~semlayer.errors.InputError` when no ink stands out of the background.
@@ -274,7 +275,7 @@ def bitmap_coverage(rgba: np.ndarray) -> tuple[np.ndarray, list[str]]:
     back = float(np.median(border))
     top = float(np.percentile(coverage, 99.9))
     core = coverage[coverage > 0.5 * (back + top)]
-    ink = float(np.median(core)) if core.size else top
+    ink = float(np.percentile(core, 90)) if core.size else top
     if ink - back < UNIFORM_RANGE:
         raise InputError("image is uniform (no ink to decompose)")
     if ink - back < LEVELS_BELOW:

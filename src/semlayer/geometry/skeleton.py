@@ -161,7 +161,8 @@ def _length(poly: np.ndarray) -> float:
 
 def prune_spurs(graph: SkeletonGraph, min_length: float) -> SkeletonGraph:
     """Remove edges shorter than ``min_length`` that end at a free end point while their
-    other node is a junction, then join the two edges left at former junctions.
+    other node is a junction (all of a junction's such spurs at once, but never its last
+    two edges), then join the two edges left at former junctions.
 
     >>> nodes = np.array([[0., 0.], [10., 0.], [5., 0.], [5., 1.]])
     >>> e = ((0, 2, np.array([[0., 0.], [5., 0.]])), (2, 1, np.array([[5., 0.], [10., 0.]])),
@@ -177,16 +178,21 @@ def prune_spurs(graph: SkeletonGraph, min_length: float) -> SkeletonGraph:
         for a, b, _ in edges:
             deg[a] += 1
             deg[b] += 1
-        keep = []
-        for a, b, p in edges:
-            spur = a != b and ((deg[a] == 1 and deg[b] >= 3) or (deg[b] == 1 and deg[a] >= 3))
-            if spur and _length(p) < min_length:
-                changed = True
-                deg[a] -= 1
-                deg[b] -= 1
-                continue
-            keep.append((a, b, p))
-        edges = keep
+        # The short spurs of each junction go together (a flat cap's skeleton forks into
+        # two short branches to its corners: removing one would leave the other as a hook);
+        # a junction that would keep no edge keeps its two longest, a line through it.
+        spurs: dict[int, list[int]] = {}
+        for k, (a, b, p) in enumerate(edges):
+            if a != b and _length(p) < min_length and (deg[a] == 1 and deg[b] >= 3 or deg[b] == 1 and deg[a] >= 3):
+                spurs.setdefault(int(b) if deg[a] == 1 else int(a), []).append(k)
+        drop: set[int] = set()
+        for v, ks in spurs.items():
+            if len(ks) >= deg[v]:
+                ks = sorted(ks, key=lambda k: _length(edges[k][2]))[:-2]
+            drop.update(ks)
+        if drop:
+            changed = True
+            edges = [e for k, e in enumerate(edges) if k not in drop]
         # Join edges through nodes of degree two.
         joined = True
         while joined:

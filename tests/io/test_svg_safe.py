@@ -113,3 +113,23 @@ def test_use_references_to_themselves_or_bombs_are_refused_and_missing_ones_warn
         parse_svg(bomb)
     _, warnings = parse_svg(head + SQUARE + b'<use href="#nothing"/></svg>')
     assert any("missing element" in w for w in warnings)
+
+
+def test_a_switch_draws_its_first_unconditional_child():
+    head = b'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 24 24">'
+    svg = head + b'<switch><g systemLanguage="fr"><circle cx="5" cy="5" r="2"/></g><g>' + SQUARE + b"</g></switch></svg>"
+    root, _ = parse_svg(svg)
+    assert not [el for el in root.iter() if local_name(el.tag) == "switch"]
+    assert [local_name(el.tag) for el in root.iter()].count("circle") == 0
+    assert np.array_equal(_ink(svg), _ink(head + SQUARE + b"</svg>"))
+
+
+def test_functional_colours_become_hex_the_renderer_reads():
+    head = b'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 24 24">'
+    plain = head + SQUARE + b"</svg>"
+    for paint in (b'stroke="hsl(0, 0%, 0%)"', b'style="stroke:hsla(0,0%,0%,1)"', b'stroke="rgba(0,0,0,1)"'):
+        svg = plain.replace(b'stroke="#000"', paint)
+        assert np.array_equal(_ink(svg), _ink(plain)), paint
+    root, _ = parse_svg(head + b'<rect width="5" height="5" fill="rgba(255,0,0,0.5)"/></svg>')
+    rect = next(el for el in root.iter() if local_name(el.tag) == "rect")
+    assert rect.get("fill") == "#ff0000" and rect.get("fill-opacity") == "0.502"

@@ -66,7 +66,76 @@ def parse_svg(data: bytes, *, images: bool = False) -> tuple[ET.Element, list[st
         raise InputError("unsafe or unsupported SVG: " + "; ".join(sorted(set(problems))))
     inline_css(root, warnings)
     expand_uses(root, warnings)
+    resolve_switches(root)
+    normalise_colours(root)
     return root, warnings
+
+
+_CONDITIONS = ("systemLanguage", "requiredFeatures", "requiredExtensions")
+
+
+def resolve_switches(root: ET.Element) -> None:
+    """Replace each ``<switch>`` by a ``<g>`` holding the child it renders: the first one
+    without conditions (``systemLanguage`` and the like, which are not evaluated), else the
+    first one. The renderer draws no ``<switch>`` at all."""
+    for el in root.iter():
+        if local_name(el.tag) != "switch":
+            continue
+        kids = [k for k in el if isinstance(k.tag, str)]
+        chosen = next((k for k in kids if not any(c in k.attrib for c in _CONDITIONS)), kids[0] if kids else None)
+        for k in list(el):
+            el.remove(k)
+        if chosen is not None:
+            el.append(chosen)
+        el.tag = f"{{{SVG_NS}}}g"
+
+
+_PAINT_KEYS = ("fill", "stroke", "color", "stop-color", "flood-color")
+_FUNCTIONAL = re.compile(r"^\s*(hsla?|rgba)\s*\(", re.IGNORECASE)
+
+
+def _hex(value: str) -> tuple[str, float] | None:
+    from svgelements import Color
+
+    try:
+        c = Color(value.strip())
+    except (ValueError, TypeError):
+        return None
+    if getattr(c, "value", None) is None:
+        return None
+    return f"#{c.red:02x}{c.green:02x}{c.blue:02x}", c.alpha / 255.0
+
+
+def normalise_colours(root: ET.Element) -> None:
+    """Colours the renderer does not parse (``hsl()``, ``hsla()``, ``rgba()``) become hex,
+    their alpha an opacity (``fill-opacity`` and the like), in attributes and ``style``."""
+
+    def convert(key: str, value: str) -> list[tuple[str, str]]:
+        if not _FUNCTIONAL.match(value):
+            return [(key, value)]
+        parsed = _hex(value)
+        if parsed is None:
+            return [(key, value)]
+        colour, alpha = parsed
+        out = [(key, colour)]
+        if alpha < 1.0 and key in ("fill", "stroke"):
+            out.append((f"{key}-opacity", f"{alpha:.3f}"))
+        return out
+
+    for el in root.iter():
+        for key in _PAINT_KEYS:
+            if key in el.attrib:
+                for k, v in convert(key, el.attrib[key]):
+                    el.set(k, v)
+        style = el.get("style")
+        if style and "(" in style:
+            decls = []
+            for decl in style.split(";"):
+                if ":" not in decl:
+                    continue
+                k, v = (x.strip() for x in decl.split(":", 1))
+                decls += [f"{a}:{b}" for a, b in (convert(k, v) if k in _PAINT_KEYS else [(k, v)])]
+            el.set("style", ";".join(decls))
 
 
 _USE_OWN = {"x", "y", "width", "height", "href", "id", "transform"}

@@ -151,7 +151,9 @@ def _read_embedded_bitmap(root, images, view_box, warnings, config: RasterConfig
     from semlayer.io.svg_safe import embedded_image_href
 
     if len(images) > 1 or any(local_name(el.tag) in _DRAWN for el in root.iter()):
-        raise InputError("unsafe or unsupported SVG: embedded bitmaps are supported only alone (one <image>, no vector shapes)")
+        raise InputError(
+            "unsafe or unsupported SVG: embedded bitmaps are supported only alone (one <image>, no vector shapes)"
+        )
     image = images[0]
     parents = {child: parent for parent in root.iter() for child in parent}
     node = image
@@ -223,7 +225,8 @@ def _common_stroke_width(root) -> float | None:
             return False  # scaled (a transform, a nested viewport): the width is not as written
         if local_name(elem.tag) in shapes:
             stroked = style.get("stroke", "none") not in ("none", "transparent")
-            filled = style.get("fill", "black") not in ("none", "transparent") and not _light(style.get("fill", "black"))
+            fill = style.get("fill", "black")
+            filled = fill not in ("none", "transparent") and not _light(fill)
             if filled or not stroked:
                 return False
             width = _length(style.get("stroke-width", "1"))

@@ -78,7 +78,7 @@ def resolve_switches(root: ET.Element) -> None:
     """Replace each ``<switch>`` by a ``<g>`` holding the child it renders: the first one
     without conditions (``systemLanguage`` and the like, which are not evaluated), else the
     first one. The renderer draws no ``<switch>`` at all."""
-    for el in root.iter():
+    for el in list(root.iter()):
         if local_name(el.tag) != "switch":
             continue
         kids = [k for k in el if isinstance(k.tag, str)]
@@ -146,9 +146,9 @@ def expand_uses(root: ET.Element, warnings: list[str]) -> None:
     copy of its target: the use's transform, then its ``x``/``y`` offset; its other
     attributes (paint) inherited by the copy. A ``<symbol>`` target becomes a nested
     ``<svg>`` of the use's width and height with the symbol's viewBox. Ids are dropped
-    from copies, and the symbols themselves afterwards. Unknown targets draw nothing (a warning); a use that refers to itself,
-    uses nested deeper than :data:`MAX_USE_DEPTH`, or more than :data:`MAX_ELEMENTS`
-    elements in all raise :class:`InputError`."""
+    from copies, and the symbols themselves afterwards. Unknown targets draw nothing (a
+    warning); a use that refers to itself, uses nested deeper than :data:`MAX_USE_DEPTH`,
+    or more than :data:`MAX_ELEMENTS` elements in all raise :class:`InputError`."""
     import copy
 
     ids = {el.get("id"): el for el in root.iter() if el.get("id")}
@@ -221,6 +221,7 @@ def _css_rules(text: str, warnings: list[str]) -> list[tuple[tuple[int, int, int
     simple selector of a style sheet. Selectors with combinators, attributes or pseudo
     classes, and at-rules (``@media``, ``@font-face``), are left out with a warning."""
     text = _CSS_COMMENT.sub(" ", text)
+
     def warn(message: str) -> None:
         if message not in warnings:
             warnings.append(message)

@@ -281,3 +281,26 @@ def test_a_glyph_that_is_not_line_art_takes_the_solid_reading_sooner():
     assert [layer.part.kind for layer in icon.layers] == ["thin"] and icon.layers[0].path.filled
     assert any("solid shape" in w for w in icon.warnings)
     assert any("does not look like line art" in w for w in icon.warnings)
+
+
+def _straight_end(pos, tan):
+    from semlayer.backends.classical.complete import _End
+
+    t = np.asarray(tan, dtype=float)
+    return _End(part=0, block=0, pos=np.asarray(pos, dtype=float), tan=t / np.linalg.norm(t),
+                straight=True, curvature=0.0, index=0, occluders=frozenset({1}))
+
+
+def test_straight_ends_meet_at_a_near_corner_but_bridge_smoothly_when_it_lies_far_off():
+    completer = ClassicalCompleter()
+    # A right angle: the corner of the two lines is the bridge's turning point.
+    pts, _ = completer._bridge(_straight_end((0, 0), (1, 0)), _straight_end((50, 50), (0, 1)), 6.0)
+    assert np.min(np.linalg.norm(pts - [50.0, 0.0], axis=1)) < 1.0
+    # The two sides of a lobe that runs under its neighbour, nearly antiparallel: their
+    # lines meet some 660 px off; the bridge is a smooth curve near the two ends.
+    e = _straight_end((160, 138), (0.99, 0.14))
+    f = _straight_end((190, 468), (-0.935, 0.354))
+    pts, bend = completer._bridge(e, f, 6.0)
+    assert pts[:, 0].max() < 160 + 0.6 * 331
+    assert np.allclose(pts[0], e.pos) and np.allclose(pts[-1], f.pos)
+    assert np.isfinite(bend)

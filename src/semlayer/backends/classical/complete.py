@@ -36,6 +36,17 @@ from semlayer.backends.classical.masks import bbox, dilate, erode
 from semlayer.types import AmodalPart, Drawing, VisiblePart
 
 
+CORNER_LEGS = 1.0
+"""Two straight ends meet at the corner of their lines only where each leg to it is at most
+this many times the distance between the ends; else a smooth cubic bridges them. Nearly
+antiparallel straight ends (the two sides of a lobe that runs under its neighbour) have
+their lines meet far off, outside the hidden area, and the part kept its visible outline.
+3 -> 1, SVG input (visible mIoU / PQ / amodal fully visible / partly hidden / order):
+``cache/train6`` 92.98 / 88.16 / 97.65 / 79.11 / 85.05 -> 93.03 / 88.21 / 97.67 / 79.19 /
+85.10 (PNG 92.57 / 87.68 / 96.92 / 78.90 / 85.48 -> 92.67 / 87.74 / 96.97 / 78.95 / 85.47);
+``cache/tune6`` order 91.18 -> 91.55, ``cache/tune2`` 78.96 -> 79.35, the rest within 0.05."""
+
+
 @dataclass
 class _Contour:
     part: int
@@ -664,7 +675,7 @@ class ClassicalCompleter:
             if hit is not None:
                 a, b = hit
                 turn = math.degrees(math.acos(float(np.clip(np.dot(e.tan, f.tan), -1, 1))))
-                if a > 0.5 and b < -0.5 and 20.0 < turn < 160.0 and a < 3 * chord and -b < 3 * chord:
+                if a > 0.5 and b < -0.5 and 20.0 < turn < 160.0 and a < CORNER_LEGS * chord and -b < CORNER_LEGS * chord:
                     corner = e.pos + a * e.tan
                     n1 = max(2, int(a))
                     n2 = max(2, int(-b))

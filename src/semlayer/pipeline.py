@@ -111,12 +111,35 @@ UNDRAWN_MIN_THICKNESS = 0.5
 """... and this thickness in stroke widths (anti-aliasing slivers along edges have neither)."""
 
 
+UNDRAWN_REACH = 2.5
+UNDRAWN_CONTACT = 3
+"""A layer whose painted area has this many pixels within :data:`UNDRAWN_REACH` px of an
+undrawn piece touches it (the piece lies at least a pixel off the drawn area)."""
+UNDRAWN_OVERPAINT = 0.5
+"""A piece's rings may paint at most this many ``w * w`` of paper (beyond a pixel of the ink)
+to be drawn by the topmost layer that touches it. Giving pieces to the topmost touching
+layer, on the 200 twemoji cases of ``cache/train6`` (visible mIoU / PQ / amodal fully
+visible, fidelity), PNG input: 91.54 / 85.11 / 97.04, 95.73 % -> 91.77 / 85.36 / 97.32,
+95.73 %; SVG: 92.18 / 85.89 / 97.67 -> 92.26 / 85.99 / 97.76 at 97.28 %. Without this
+check (rings painting over the white of parts between the two layers) one SVG case lost
+4 points of fidelity; 0.1 kept a little less of the gain."""
+
+
+def _piece_rings(drawing, piece, vectorizer, fit):
+    """Centre-line rings that draw the ink ``piece``: the input's own stroked centre lines
+    where it has them (reuse), else centre lines of the piece's ink."""
+    reused = vectorizer.ink_rings(drawing, piece) if hasattr(vectorizer, "ink_rings") else None
+    return reused if reused is not None else fit.ink_rings(drawing, piece)
+
+
 def _undrawn_ink_layers(drawing, layers: tuple[Layer, ...], vectorizer) -> tuple[Layer, ...]:
     """``layers`` with the pieces of the drawing's ink that rendering them leaves out drawn
-    too. Each piece goes to the part whose visible region holds most of it (segmentation
-    gave it that part: a tooth of a gear, a stub on an outline), as a centre-line ring of
-    that part's path (walked forth and back, so it adds no fill); a piece no part holds
-    becomes a part of its own, on top."""
+    too, as centre-line rings of a part's path (walked forth and back, so they add no fill).
+    A piece goes to the topmost layer that touches it when its rings paint no paper there
+    (:data:`UNDRAWN_OVERPAINT`): the tip of a small star whose face came out blunt belongs
+    to the star, though segmentation gave its ink to the field around it. Else it goes to
+    the part whose visible region holds most of it (a tooth of a gear, a stub on an
+    outline); a piece no part holds becomes a part of its own, on top."""
     import numpy as np
     from scipy import ndimage
 
@@ -150,17 +173,32 @@ def _undrawn_ink_layers(drawing, layers: tuple[Layer, ...], vectorizer) -> tuple
             continue
         overlap = [int(np.count_nonzero(layer.part.visible & piece)) for layer in out]
         k = int(np.argmax(overlap))
+        ring = None
+        # A piece that the topmost layer it touches can draw without painting over paper
+        # goes to that layer (a star's tip cut short belongs to the star, not to the field
+        # around it that segmentation gave its ink to); else to the part holding most of it.
+        near = dilate(piece, UNDRAWN_REACH) & ~piece
+        touching = [i for i, layer in enumerate(out) if np.count_nonzero(layer.part.amodal & near) >= UNDRAWN_CONTACT]
+        top = max(touching, key=lambda i: out[i].order) if touching else k
+        if top != k and not out[top].path.filled:
+            candidate = _piece_rings(drawing, piece, vectorizer, fit)
+            painted = render_svg(
+                replace(probe, layers=(Layer(part=out[top].part, order=0, path=candidate),)).to_svg().encode(),
+                drawing.canvas,
+            ) >= 0.5
+            if np.count_nonzero(painted & ~dilate(drawing.ink, 1.0)) <= UNDRAWN_OVERPAINT * w * w:
+                k, ring = top, candidate
+                overlap[k] = max(overlap[k], 1)
         if overlap[k] > 0:
             owner = out[k]
-            if owner.path.filled:  # an all-ink part drawn by its fill: add the piece's outline
+            if ring is not None:
+                pass
+            elif owner.path.filled:  # an all-ink part drawn by its fill: add the piece's outline
                 ring = fit.vectorize(drawing, AmodalPart(id=-1, visible=piece, amodal=piece, kind="thin"))
                 if not ring.filled:
                     continue
             else:
-                # The input's own stroked centre lines where it has them (reuse), else
-                # centre lines of the piece's ink.
-                reused = vectorizer.ink_rings(drawing, piece) if hasattr(vectorizer, "ink_rings") else None
-                ring = reused if reused is not None else fit.ink_rings(drawing, piece)
+                ring = _piece_rings(drawing, piece, vectorizer, fit)
             stats = dict(owner.path.stats)
             stats["undrawn_rings"] = stats.get("undrawn_rings", 0) + len(ring.subpaths)
             stats["nodes"] = stats.get("nodes", 0) + ring.node_count

@@ -52,3 +52,24 @@ def test_small_view_box_is_rendered_at_512():
 def test_svg_that_draws_nothing_is_refused():
     with pytest.raises(InputError, match="draws nothing"):
         rasterize(read_icon(svg_string('<rect x="0" y="0" width="10" height="10" stroke="none"/>')))
+
+
+@pytest.mark.parametrize("size", [24, 48, 96, 512])
+def test_stroke_width_of_a_small_bitmap_is_measured_on_its_upsampled_edges(size):
+    # A 24-unit icon with 2-unit strokes rendered to a PNG of `size` px: on the 512 px
+    # canvas its strokes are 2 / 24 * 512 px wide however blurred bicubic upsampling leaves
+    # the edges (a fixed 3 px ramp read every cross-section of a <= 48 px icon as unended).
+    import io
+
+    from PIL import Image
+
+    from semlayer.stages.rasterize import render_svg
+
+    svg = svg_string(
+        '<rect x="3" y="5" width="18" height="14" rx="2"/>', '<circle cx="12" cy="12" r="3"/>', view_box="0 0 24 24"
+    ).replace(b'stroke-width="6"', b'stroke-width="2"')
+    cov = render_svg(svg, make_canvas((0.0, 0.0, 24.0, 24.0), size))
+    buf = io.BytesIO()
+    Image.fromarray((255 - 255 * cov).round().astype(np.uint8)).save(buf, format="PNG")
+    drawing = rasterize(read_icon(buf.getvalue()))
+    assert drawing.stroke_width == pytest.approx(2 / 24 * 512, rel=0.05)

@@ -92,13 +92,24 @@ def _solid_width(ink: np.ndarray) -> float:
     return float(max(1.0, SOLID_STROKE_SHARE * max(ink.shape)))
 
 
-def estimate_stroke_width(ink: np.ndarray, coverage: np.ndarray | None = None, *, samples: int = 300) -> float:
+EDGE_RAMP = 3.0
+"""Pixels behind an ink edge (the 0.5 level) within which a stroke's cross-section must reach
+the paper (coverage below 0.02): the anti-aliasing ramp of a rendering at canvas size."""
+UPSAMPLED_RAMP = 1.5
+"""The same for a bitmap upsampled to the canvas, in the bitmap's own pixels: bicubic
+interpolation spreads each edge over about two of them (a 48 px icon: 16 canvas pixels)."""
+
+
+def estimate_stroke_width(
+    ink: np.ndarray, coverage: np.ndarray | None = None, *, samples: int = 300, ramp: float = EDGE_RAMP
+) -> float:
     """Typical stroke width of a line drawing, in pixels (sub-pixel accurate).
 
     From points spread along the ink's edges (the 0.5 level of the coverage), the
     anti-aliased coverage is integrated along the edge normal across the stroke until the
     other side is reached: for an area-sampled rendering that integral is the stroke's
-    width. The median over the samples is returned; cross-sections that do not end within
+    width (and it stays so for a blurred one). The paper must be reached within ``ramp`` px
+    behind the edge (:data:`EDGE_RAMP`; more for an upsampled bitmap, whose edges are blurred). The median over the samples is returned; cross-sections that do not end within
     80 px (solid blobs) are left out, and junctions and caps are outvoted. A drawing with
     no cross-section that ends (a solid glyph: no strokes at all) gets
     :data:`SOLID_STROKE_SHARE` of its long side, a width at which its blobs are thin
@@ -136,7 +147,7 @@ def estimate_stroke_width(ink: np.ndarray, coverage: np.ndarray | None = None, *
     probe = bilinear(cov, xy[:, 0] + 0.75 * normal[:, 0], xy[:, 1] + 0.75 * normal[:, 1])
     normal[probe < 0.5] *= -1.0
     step = 0.25
-    ts = np.arange(-3.0, 80.0 + 1e-9, step)
+    ts = np.arange(-float(ramp), 80.0 + 1e-9, step)
     qx = xy[:, 0:1] + ts[None, :] * normal[:, 0:1]
     qy = xy[:, 1:2] + ts[None, :] * normal[:, 1:2]
     vals = bilinear(cov, qx, qy)
@@ -173,7 +184,10 @@ def rasterize(source: SourceIcon, *, config: RasterConfig | None = None) -> Draw
     elif source.stroke_width_user is not None:
         width = source.stroke_width_user / canvas.scale
     else:
-        width = estimate_stroke_width(ink, coverage)
+        ramp = EDGE_RAMP
+        if source.kind != "svg" and source.image is not None:  # upsampled: blurred edges
+            ramp = max(EDGE_RAMP, UPSAMPLED_RAMP * max(canvas.width, canvas.height) / max(source.image.shape))
+        width = estimate_stroke_width(ink, coverage, ramp=ramp)
     width = max(width, 1.0)
     return Drawing(
         coverage=coverage,

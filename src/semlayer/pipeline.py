@@ -223,7 +223,8 @@ tried, and taken when it reproduces the input better by :data:`SOLID_READING_GAI
 Line-art icons stay far above it (lucide's worst of 200: 0.887; the tuning cases' worst: 0.94)."""
 SOLID_READING_BELOW_OFF_DOMAIN = 0.95
 """The same for an icon that does not look like line art at all (:func:`_domain_warnings`:
-ink over 45 % of the canvas, or no closed face): solid glyphs with white details."""
+ink over 45 % of the canvas, no closed face, or strokes of no common width): solid glyphs
+with white details."""
 SOLID_READING_GAIN = 0.05
 
 
@@ -284,12 +285,22 @@ def _solid_reading(drawing, layers: tuple[Layer, ...], vectorizer, *, off_domain
     return solid, visible, note
 
 
+LINE_ART_UNIFORMITY = 0.3
+"""Line art has most of its ink's cross-sections about as wide as its stroke
+(:attr:`~semlayer.types.Drawing.stroke_uniformity`); below this share the input counts as
+not line art. Lowest seen on line art: 0.41 (``cache/train6``, 156 inputs), 0.56 (lucide as
+48 px PNGs), 0.38 (as 24 px PNGs); solid glyphs with white details (mdi's map-marker-star,
+head-minus), filled tabler and iconoir icons: 0 to 0.26."""
+
+
 def _domain_warnings(drawing, visible) -> list[str]:
-    """Warn when the input does not look like line art (a solid glyph, say)."""
+    """Warn when the input does not look like line art (a solid glyph, say): ink over 45 %
+    of the canvas, no closed face, or strokes of no common width."""
     warnings = []
     ink_share = float(drawing.ink.mean())
     closed = sum(1 for p in visible if p.kind == "closed")
-    if ink_share > 0.45 or closed == 0:
+    uniformity = getattr(drawing, "stroke_uniformity", None)
+    if ink_share > 0.45 or closed == 0 or (uniformity is not None and uniformity < LINE_ART_UNIFORMITY):
         warnings.append(
             "input does not look like line art (dark strokes around light faces); "
             "the layers are a best effort"

@@ -76,6 +76,9 @@ class Drawing:
     """Stroke width in pixels (measured on the ink, or read from the SVG)."""
     source: SourceIcon
     warnings: tuple[str, ...] = ()
+    stroke_uniformity: float | None = None
+    """Share of the ink's cross-sections as wide as :attr:`stroke_width` when it was measured
+    (:func:`semlayer.stages.rasterize.stroke_statistics`); ``None`` when it was read or set."""
 
     @property
     def shape(self) -> tuple[int, int]:

@@ -283,6 +283,64 @@ def test_a_glyph_that_is_not_line_art_takes_the_solid_reading_sooner():
     assert any("does not look like line art" in w for w in icon.warnings)
 
 
+def _solid_marker() -> bytes:
+    """A solid map marker (a teardrop) with a white five-pointed star cut out of it."""
+    import math
+
+    pts = []
+    for k in range(10):
+        r = 90 if k % 2 == 0 else 38
+        a = -math.pi / 2 + k * math.pi / 5
+        pts.append(f"{256 + r * math.cos(a):.1f} {200 + r * math.sin(a):.1f}")
+    return (
+        '<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 512 512"><path fill="#000" fill-rule="evenodd" '
+        'd="M256 40C150 40 90 120 90 200C90 310 256 480 256 480C256 480 422 310 422 200C422 120 362 40 256 40Z'
+        f'M{" L".join(pts)}Z"/></svg>'
+    ).encode()
+
+
+def test_a_glyph_whose_ink_has_no_common_stroke_width_is_not_line_art():
+    """A solid marker with a star cut out: under 10 % of its cross-sections are as wide as
+    the measured "stroke" (line art: over 40 %), so it does not look like line art although
+    it has a closed face and little ink; its line-art reading (91 % of the ink) gives way to
+    the solid reading, with warnings that say so."""
+    from dataclasses import replace
+
+    from semlayer.config import PipelineConfig
+    from semlayer.io.read import read_icon
+    from semlayer.pipeline import LINE_ART_UNIFORMITY, SOLID_READING_BELOW, decompose, ink_fidelity
+    from semlayer.stages.rasterize import make_canvas, rasterize, render_svg
+    from tests.conftest import svg_string
+
+    marker = _solid_marker()
+    off = PipelineConfig()
+    off = replace(off, vectorize=replace(off.vectorize, solid_reading=False))
+    line_art = decompose(marker, config=off)
+    assert line_art.drawing.stroke_uniformity < LINE_ART_UNIFORMITY
+    assert SOLID_READING_BELOW <= ink_fidelity(line_art.drawing, line_art.layers) < 0.93
+    icon = decompose(marker)
+    assert ink_fidelity(icon.drawing, icon.layers) > 0.99
+    assert [layer.part.kind for layer in icon.layers] == ["thin"] and icon.layers[0].path.filled
+    assert any("does not look like line art" in w for w in icon.warnings)
+    assert any("solid shape" in w for w in icon.warnings)
+    # Line art (strokes of one width, measured on the ink of the flattened drawing) is not.
+    data = svg_string('<circle cx="200" cy="256" r="110"/>', '<rect x="250" y="130" width="200" height="250"/>')
+    cov = render_svg(data, make_canvas((0.0, 0.0, 512.0, 512.0), 512))
+    drawing = rasterize(read_icon(_png_bytes(cov)))
+    assert drawing.stroke_uniformity > 0.6
+    assert not decompose(_png_bytes(cov)).warnings
+
+
+def _png_bytes(coverage) -> bytes:
+    import io
+
+    from PIL import Image
+
+    buf = io.BytesIO()
+    Image.fromarray((255 - 255 * coverage).round().astype(np.uint8)).save(buf, format="PNG")
+    return buf.getvalue()
+
+
 def _straight_end(pos, tan):
     from semlayer.backends.classical.complete import _End
 

@@ -100,10 +100,31 @@ UPSAMPLED_RAMP = 1.5
 interpolation spreads each edge over about two of them (a 48 px icon: 16 canvas pixels)."""
 
 
+UNIFORM_BAND = 0.2
+"""Cross-sections within this share of the median width count as strokes of that width
+(:func:`stroke_statistics`' uniformity)."""
+
+
 def estimate_stroke_width(
     ink: np.ndarray, coverage: np.ndarray | None = None, *, samples: int = 300, ramp: float = EDGE_RAMP
 ) -> float:
-    """Typical stroke width of a line drawing, in pixels (sub-pixel accurate).
+    """Typical stroke width of a line drawing, in pixels: :func:`stroke_statistics`' width.
+
+    >>> import numpy as np
+    >>> ink = np.zeros((40, 40), bool); ink[10:30, 18:24] = True
+    >>> round(estimate_stroke_width(ink, ink.astype(np.float32)), 1)
+    6.0
+    """
+    return stroke_statistics(ink, coverage, samples=samples, ramp=ramp)[0]
+
+
+def stroke_statistics(
+    ink: np.ndarray, coverage: np.ndarray | None = None, *, samples: int = 300, ramp: float = EDGE_RAMP
+) -> tuple[float, float]:
+    """``(width, uniformity)``: the typical stroke width of a line drawing, in pixels
+    (sub-pixel accurate), and the share of the cross-sections sampled along its edges that
+    end within :data:`UNIFORM_BAND` of it (line art, strokes of one width: most of them;
+    a solid glyph with white details: few).
 
     From points spread along the ink's edges (the 0.5 level of the coverage), the
     anti-aliased coverage is integrated along the edge normal across the stroke until the
@@ -113,21 +134,22 @@ def estimate_stroke_width(
     80 px (solid blobs) are left out, and junctions and caps are outvoted. A drawing with
     no cross-section that ends (a solid glyph: no strokes at all) gets
     :data:`SOLID_STROKE_SHARE` of its long side, a width at which its blobs are thin
-    (all-ink) parts drawn filled.
+    (all-ink) parts drawn filled, and uniformity 0.
 
     >>> import numpy as np
     >>> ink = np.zeros((40, 40), bool); ink[10:30, 18:24] = True
-    >>> round(estimate_stroke_width(ink, ink.astype(np.float32)), 1)
-    6.0
+    >>> width, uniformity = stroke_statistics(ink, ink.astype(np.float32))
+    >>> round(width, 1), uniformity > 0.5
+    (6.0, True)
     """
     from skimage.measure import find_contours
 
     if not ink.any():
-        return 0.0
+        return 0.0, 0.0
     cov = ink.astype(np.float32) if coverage is None else np.asarray(coverage, dtype=np.float32)
     contours = [c for c in find_contours(np.pad(cov, 1), 0.5) if len(c) >= 3]
     if not contours:
-        return _solid_width(ink)
+        return _solid_width(ink), 0.0
     pts, tangents = [], []
     for c in contours:
         xy = np.stack([c[:, 1] - 0.5, c[:, 0] - 0.5], axis=1)  # padded index -> pixel coords
@@ -157,13 +179,15 @@ def estimate_stroke_width(
     after = low[:, start + 2 :]
     ok = before.any(axis=1) & after.any(axis=1)
     if not ok.any():
-        return _solid_width(ink)
+        return _solid_width(ink), 0.0
     li = start - 1 - before.argmax(axis=1)
     ri = start + 2 + after.argmax(axis=1)
     idx = np.arange(ts.size)[None, :]
     inside = (idx >= li[:, None]) & (idx <= ri[:, None])
     widths = (vals * inside).sum(axis=1) * step
-    return float(np.median(widths[ok]))
+    width = float(np.median(widths[ok]))
+    uniformity = float(np.count_nonzero(np.abs(widths[ok] - width) < UNIFORM_BAND * width)) / len(ok)
+    return width, uniformity
 
 
 def rasterize(source: SourceIcon, *, config: RasterConfig | None = None) -> Drawing:
@@ -179,6 +203,7 @@ def rasterize(source: SourceIcon, *, config: RasterConfig | None = None) -> Draw
         what = "SVG draws nothing" if source.kind == "svg" else "image has no dark ink"
         raise InputError(f"{what} (no ink after rasterizing at {canvas.width}x{canvas.height})")
     warnings = list(source.warnings)
+    uniformity = None
     if config.stroke_width is not None:
         width = float(config.stroke_width)
     elif source.stroke_width_user is not None:
@@ -187,13 +212,14 @@ def rasterize(source: SourceIcon, *, config: RasterConfig | None = None) -> Draw
         ramp = EDGE_RAMP
         if source.kind != "svg" and source.image is not None:  # upsampled: blurred edges
             ramp = max(EDGE_RAMP, UPSAMPLED_RAMP * max(canvas.width, canvas.height) / max(source.image.shape))
-        width = estimate_stroke_width(ink, coverage, ramp=ramp)
+        width, uniformity = stroke_statistics(ink, coverage, ramp=ramp)
     width = max(width, 1.0)
     return Drawing(
         coverage=coverage,
         ink=ink,
         canvas=canvas,
         stroke_width=width,
+        stroke_uniformity=uniformity,
         source=source,
         warnings=tuple(warnings),
     )

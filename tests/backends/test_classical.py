@@ -267,6 +267,14 @@ def test_a_glyph_that_is_not_line_art_takes_the_solid_reading_sooner():
     """A solid bus front (ink over 60 % of the canvas, white window and lights cut out): its
     line-art reading draws 88 % of the ink, above the line-art threshold, but the icon does
     not look like line art, so the solid reading (one filled part, holes kept) is taken."""
+    _takes_the_solid_reading(SOLID_BUS, line_art_below=0.92)
+
+
+def _takes_the_solid_reading(data: bytes, *, line_art_below: float):
+    """Decompose ``data`` without and with the solid reading: the line-art layers draw at
+    least :data:`SOLID_READING_BELOW` but under ``line_art_below`` of the ink; with it, one
+    filled part draws it all and the warnings say the input is not line art. Returns the
+    line-art reading."""
     from dataclasses import replace
 
     from semlayer.config import PipelineConfig
@@ -274,13 +282,14 @@ def test_a_glyph_that_is_not_line_art_takes_the_solid_reading_sooner():
 
     off = PipelineConfig()
     off = replace(off, vectorize=replace(off.vectorize, solid_reading=False))
-    line_art = decompose(SOLID_BUS, config=off)
-    assert SOLID_READING_BELOW <= ink_fidelity(line_art.drawing, line_art.layers) < 0.92
-    icon = decompose(SOLID_BUS)
+    line_art = decompose(data, config=off)
+    assert SOLID_READING_BELOW <= ink_fidelity(line_art.drawing, line_art.layers) < line_art_below
+    icon = decompose(data)
     assert ink_fidelity(icon.drawing, icon.layers) > 0.99
     assert [layer.part.kind for layer in icon.layers] == ["thin"] and icon.layers[0].path.filled
     assert any("solid shape" in w for w in icon.warnings)
     assert any("does not look like line art" in w for w in icon.warnings)
+    return line_art
 
 
 def _solid_marker() -> bytes:
@@ -304,25 +313,13 @@ def test_a_glyph_whose_ink_has_no_common_stroke_width_is_not_line_art():
     the measured "stroke" (line art: over 40 %), so it does not look like line art although
     it has a closed face and little ink; its line-art reading (91 % of the ink) gives way to
     the solid reading, with warnings that say so."""
-    from dataclasses import replace
-
-    from semlayer.config import PipelineConfig
     from semlayer.io.read import read_icon
-    from semlayer.pipeline import LINE_ART_UNIFORMITY, SOLID_READING_BELOW, decompose, ink_fidelity
+    from semlayer.pipeline import LINE_ART_UNIFORMITY, decompose
     from semlayer.stages.rasterize import make_canvas, rasterize, render_svg
     from tests.conftest import svg_string
 
-    marker = _solid_marker()
-    off = PipelineConfig()
-    off = replace(off, vectorize=replace(off.vectorize, solid_reading=False))
-    line_art = decompose(marker, config=off)
+    line_art = _takes_the_solid_reading(_solid_marker(), line_art_below=0.93)
     assert line_art.drawing.stroke_uniformity < LINE_ART_UNIFORMITY
-    assert SOLID_READING_BELOW <= ink_fidelity(line_art.drawing, line_art.layers) < 0.93
-    icon = decompose(marker)
-    assert ink_fidelity(icon.drawing, icon.layers) > 0.99
-    assert [layer.part.kind for layer in icon.layers] == ["thin"] and icon.layers[0].path.filled
-    assert any("does not look like line art" in w for w in icon.warnings)
-    assert any("solid shape" in w for w in icon.warnings)
     # Line art (strokes of one width, measured on the ink of the flattened drawing) is not.
     data = svg_string('<circle cx="200" cy="256" r="110"/>', '<rect x="250" y="130" width="200" height="250"/>')
     cov = render_svg(data, make_canvas((0.0, 0.0, 512.0, 512.0), 512))

@@ -83,6 +83,33 @@ def test_thin_all_ink_part_is_found_by_its_width():
     assert iou(thin[0].mask, truth) > 0.8
 
 
+def test_two_strokes_side_by_side_are_no_thin_part():
+    # Two boxes whose outlines touch: their strokes lie side by side, 12 px of ink (as wide
+    # as a 1.4 w thin part's), between two faces: a doubled stroke, split between the two.
+    left = '<rect x="80" y="120" width="170" height="260"/>'
+    right = '<rect x="256" y="120" width="170" height="260"/>'
+    drawing = drawing_of(left, right)
+    parts = ClassicalSegmenter().segment(drawing)
+    assert [p.kind for p in parts] == ["closed", "closed"]
+    # The old reading (any ink a disk of 0.85 w fits in) made the doubled stroke a part.
+    old = ClassicalSegmenter(thin_margin=-np.inf).segment(drawing)
+    assert sorted(p.kind for p in old) == ["closed", "closed", "thin"]
+    for box in (left, right):
+        truth = painted_mask(box)
+        assert max(iou(p.mask, truth) for p in parts) > 0.85
+
+
+def test_a_thick_band_on_one_faces_outline_stays_a_thin_part():
+    # The same width of ink, but with one face beside it (a battery's base, a page's
+    # dog-ear): a part whose fill is all ink.
+    face = '<rect x="100" y="100" width="300" height="200"/>'
+    band = '<rect x="100" y="303" width="300" height="3.5" fill="#000"/>'
+    parts = ClassicalSegmenter().segment(drawing_of(face, band))
+    assert sorted(p.kind for p in parts) == ["closed", "thin"]
+    thin = next(p for p in parts if p.kind == "thin")
+    assert iou(thin.mask, painted_mask(band)) > 0.5
+
+
 def test_dots_on_the_background_and_inside_a_face_are_parts_of_their_own():
     # Dots (a zero-length stroke with round caps: a disk of one stroke width) are too small
     # for open strokes; they must not be absorbed by the nearest shape across white.

@@ -85,13 +85,54 @@ def _drop_attached(labels: np.ndarray, ink: np.ndarray, min_area: float) -> np.n
     return renumber[out]
 
 
+def _drop_doubled_strokes(
+    labels: np.ndarray, thick: np.ndarray, faces: np.ndarray, white: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Remove the thin-part components that are two strokes side by side: no pixel of
+    ``thick`` ink (farther from white than a doubled stroke's half width) and at least two
+    faces on their rim (the faces of the two parts whose outlines touch there). A thick bar
+    or fold on one face's outline (a battery's base, a page's dog-ear) stays a part.
+    Returns the renumbered labels and the removed components' pixels."""
+    from scipy import ndimage
+
+    n = int(labels.max())
+    doubled = np.zeros(labels.shape, dtype=bool)
+    if not n:
+        return labels, doubled
+    out = labels.copy()
+    for lab, sl in enumerate(ndimage.find_objects(labels), start=1):
+        if sl is None:
+            continue
+        win = tuple(slice(max(0, a.start - 3), a.stop + 3) for a in sl)
+        comp = labels[win] == lab
+        if (comp & thick[win]).any():
+            continue
+        rim = dilate(comp, 1.5) & ~comp & white[win]
+        rim_faces = faces[win][rim]
+        if len(np.unique(rim_faces[rim_faces > 0])) >= 2:
+            out[win][comp] = 0
+            doubled[win] |= comp
+    if not doubled.any():
+        return labels, doubled
+    renumber = np.zeros(n + 1, dtype=np.int64)
+    kept = np.unique(out[out > 0])
+    renumber[kept] = np.arange(1, kept.size + 1)
+    return renumber[out], doubled
+
+
 @dataclass(frozen=True)
 class ClassicalSegmenter:
     min_face_area: float = 0.2
     """Faces smaller than ``min_face_area * w**2`` pixels are junction specks (ink)."""
     thin_radius: float = 0.85
     """Ink where a disk of radius ``thin_radius * w`` fits is a thin part (strokes fit
-    ``0.5 * w``; stroke junctions up to about ``0.71 * w``)."""
+    ``0.5 * w``; stroke junctions up to about ``0.71 * w``) ..."""
+    thin_margin: float = 1.2
+    """Thin parts between faces need a disk of radius ``w + thin_margin`` pixels: where the
+    outlines of two neighbouring parts touch, the two strokes side by side fit ``w`` (and a
+    pixel or so more, on the grid and where they meet at a grazing angle). Such a doubled
+    stroke is no part; its ink goes to the faces on its two sides (see
+    :func:`_drop_doubled_strokes`)."""
     min_thin_area: float = 2.5
     """Thin parts smaller than ``min_thin_area * w**2`` pixels are dropped into their neighbours."""
     min_open_area: float = 2.0
@@ -120,13 +161,17 @@ class ClassicalSegmenter:
         seeds = ink2 & (dist > r0 + 0.5)
         thin = dilate(seeds, r0 + 0.5) & ink2 if seeds.any() else np.zeros_like(ink)
         thin_labels = _large_components(thin, self.min_thin_area * w * w)
+        doubled = np.zeros_like(ink)
+        if w + self.thin_margin > r0:
+            thin_labels, doubled = _drop_doubled_strokes(thin_labels, dist > w + self.thin_margin + 0.5, faces, white)
         thin_labels = _drop_attached(thin_labels, ink2, self.min_attached_area * w * w)
 
         # 3. Open strokes: ink whose neighbourhood (about one stroke width) sees one face only.
         size = 2 * (int(np.ceil(w / 2.0)) + 1) + 1
         lo = ndimage.minimum_filter(nearest_face, size=size)
         hi = ndimage.maximum_filter(nearest_face, size=size)
-        open_ink = ink2 & (lo == hi) & (thin_labels == 0)
+        # (The side of a doubled stroke sees one face only, too.)
+        open_ink = ink2 & (lo == hi) & (thin_labels == 0) & ~doubled
         open_labels = _large_components(open_ink, self.min_open_area * w * w)
         open_labels = _drop_attached(open_labels, ink2 & (thin_labels == 0), self.min_attached_area * w * w)
 

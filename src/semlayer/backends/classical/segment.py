@@ -3,7 +3,8 @@
 1. Faces: the white regions between strokes. The region touching the image border is the
    background; tiny faces (junction specks) count as ink.
 2. Thin parts: ink too thick to be a stroke (a disk of radius ``thin_radius * w`` fits in
-   it) is a part whose shape is so thin that its fill is all ink.
+   it) is a part whose shape is so thin that its fill is all ink; between two faces it must
+   be thicker than two strokes side by side (``w + thin_margin``).
 3. Open strokes: ink with the same face on both sides (a mouth inside a face, a crease) is a
    part of its own. Found from the nearest-face field of the ink: a stroke that separates
    two faces has two nearest faces across its centre line, an open stroke only one.
@@ -132,7 +133,10 @@ class ClassicalSegmenter:
     outlines of two neighbouring parts touch, the two strokes side by side fit ``w`` (and a
     pixel or so more, on the grid and where they meet at a grazing angle). Such a doubled
     stroke is no part; its ink goes to the faces on its two sides (see
-    :func:`_drop_doubled_strokes`)."""
+    :func:`_drop_doubled_strokes`). Of the 112 thin parts that ``thin_radius`` alone found on
+    ``cache/train6`` and ``cache/tune6``, 7 matched a true part and 59 were false positives.
+    A plain ``1.2 * w`` for all thin parts did as well there but cost solid glyphs' bars and
+    dog-ears (Font Awesome regular 98.4 -> 98.2 % fidelity)."""
     min_thin_area: float = 2.5
     """Thin parts smaller than ``min_thin_area * w**2`` pixels are dropped into their neighbours."""
     min_open_area: float = 2.0

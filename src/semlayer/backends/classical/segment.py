@@ -136,7 +136,10 @@ class ClassicalSegmenter:
     :func:`_drop_doubled_strokes`). Of the 112 thin parts that ``thin_radius`` alone found on
     ``cache/train6`` and ``cache/tune6``, 7 matched a true part and 59 were false positives.
     A plain ``1.2 * w`` for all thin parts did as well there but cost solid glyphs' bars and
-    dog-ears (Font Awesome regular 98.4 -> 98.2 % fidelity)."""
+    dog-ears (Font Awesome regular 98.4 -> 98.2 % fidelity). Visible PQ on train6 (SVG / PNG
+    input) at 0 / 0.3 / 0.6 / 1.2 / 2 px: 88.7 / 88.3, 88.8 / 88.3, 88.9 / 88.6, 88.9 / 88.5,
+    88.9 / 88.6 (88.3 / 87.9 without the rule); ``cache/tune6`` and the dev cases slightly
+    preferred 1.2 to 0.6."""
     min_thin_area: float = 2.5
     """Thin parts smaller than ``min_thin_area * w**2`` pixels are dropped into their neighbours."""
     min_open_area: float = 2.0

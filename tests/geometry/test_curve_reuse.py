@@ -256,3 +256,36 @@ def test_a_cut_near_a_knot_moves_to_it_and_leaves_no_sliver():
     # the reused stretch ends exactly on the top knot, not 1.2 px past it
     ends = np.concatenate([res.curves[res.reused][:, 0], res.curves[res.reused][:, 3]])
     assert np.hypot(*(ends - chain[3, 0]).T).min() < 1e-9
+
+
+def _piece(segs: np.ndarray) -> cr._Piece:
+    return cr._Piece(chain=0, forward=True, i0=0, i1=1, u0=0.0, u1=float(len(segs)), segs=segs.copy())
+
+
+@pytest.mark.parametrize("gap", [0.3, 0.45])
+def test_ends_a_sub_pixel_apart_are_joined_without_a_sliver_bridge(gap):
+    # Two stretches of a gentle arc whose ends miss each other by less than half a pixel
+    # (two candidates' cuts): they are joined at the midpoint, the handles moved along.
+    left = np.array([[[0.0, 0.0], [10.0, 0.5], [20.0, 0.8], [30.0, 1.0]]])
+    right = np.array([[[30.0 + gap, 1.0], [40.0, 1.2], [50.0, 1.5], [60.0, 2.0]]])
+    p, q = _piece(left), _piece(right)
+    new, bridges, corners = cr._fill_gap(p, q, np.zeros((0, 2)), 6.0, None)
+    assert len(new) == 0 and bridges == 0 and corners == 0
+    mid = np.array([30.0 + gap / 2, 1.0])
+    np.testing.assert_allclose(p.segs[-1, 3], mid)
+    np.testing.assert_allclose(q.segs[0, 0], mid)
+    # the tangents at the join are the stretches' own: the handles moved with the ends
+    np.testing.assert_allclose(p.segs[-1, 3] - p.segs[-1, 2], left[0, 3] - left[0, 2])
+    np.testing.assert_allclose(q.segs[0, 1] - q.segs[0, 0], right[0, 1] - right[0, 0])
+    assert gap / 2 <= cr.JOIN_DISTANCE / 2
+
+
+def test_ends_a_pixel_apart_get_a_g1_bridge():
+    left = np.array([[[0.0, 0.0], [10.0, 0.5], [20.0, 0.8], [30.0, 1.0]]])
+    right = np.array([[[32.0, 1.1], [40.0, 1.2], [50.0, 1.5], [60.0, 2.0]]])
+    p, q = _piece(left), _piece(right)
+    gap = np.array([[30.5, 1.02], [31.0, 1.05], [31.5, 1.08]])
+    new, bridges, _ = cr._fill_gap(p, q, gap, 6.0, None)
+    assert bridges == len(new) >= 1
+    np.testing.assert_array_equal(new[0, 0], left[0, 3])  # the stretches stay exact
+    np.testing.assert_array_equal(new[-1, 3], right[0, 0])

@@ -99,8 +99,14 @@ MIN_PIECE = 3.0
 """Contact stretches shorter than this (ring arc length) are not reused ..."""
 MIN_PIECE_PER_WIDTH = 0.25
 """... nor shorter than this share of the stroke width."""
-JOIN_DISTANCE = 0.15
-"""Stretch ends closer than this are joined at their midpoint (no bridge)."""
+JOIN_DISTANCE = 0.5
+"""Stretch ends closer than this are joined at their midpoint (no bridge); each end, with
+its handle, moves by at most half of it. Ends that miss each other by a fraction of a pixel
+(two candidates cut where they meet) used to get a sliver bridge: at 0.15 px, 228 of the
+dev benchmark's ring segments (SVG input) had a control polygon under 0.5 px, at 0.5 px 3.
+On ``cache/tune6`` (SVG) 0.15 / 0.5 / 1.0 px gave 4,832 / 4,792 / 4,770 nodes, 1.33 / 1.26 /
+1.21 bridges per part, fidelity 98.66 / 98.66 / 98.65 %, reused share and the share of
+parts at most at potrace's nodes (90.5 %) unchanged."""
 OVERLAP_JOIN = 0.5
 """Overlapping stretches (the next begins behind the end of this one, running alongside)
 are cut back and joined when their ends are then at most this far apart."""

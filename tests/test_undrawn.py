@@ -5,9 +5,10 @@ from dataclasses import replace
 import numpy as np
 
 from semlayer import registry
-from semlayer.pipeline import _undrawn_ink_layers, decompose
+from semlayer.geometry import bezier as bz
+from semlayer.pipeline import OPEN_STUB_SAGITTA, _open_stubs, _undrawn_ink_layers, decompose
 from semlayer.stages.rasterize import render_svg
-from semlayer.types import Layer
+from semlayer.types import Layer, VectorPath
 
 SVG = (
     '<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 24 24" fill="white" stroke="black" '
@@ -48,6 +49,8 @@ def test_a_stub_sticking_out_of_an_upper_part_is_drawn_by_that_part():
     square = max(out, key=lambda layer: layer.order)
     assert square.path.stats.get("undrawn_rings") == 1
     assert not min(out, key=lambda layer: layer.order).path.stats.get("undrawn_rings")
+    # the stub is a straight stroke: written once, open, not forth and back
+    assert square.path.open_subpaths == (len(square.path.subpaths) - 1,)
     painted = render_svg(replace(icon, drawing=drawing, layers=out).to_svg().encode(), drawing.canvas) >= 0.5
     assert np.count_nonzero(painted & stub) > 0.9 * np.count_nonzero(stub)
 
@@ -61,3 +64,41 @@ def test_a_piece_only_the_field_touches_stays_with_the_field():
     field = min(out, key=lambda layer: layer.order)
     assert field.path.stats.get("undrawn_rings") == 1
     assert not max(out, key=lambda layer: layer.order).path.stats.get("undrawn_rings")
+
+
+def _stub_path(way: np.ndarray) -> VectorPath:
+    square = np.array([[[0, 0], [4, 0], [8, 0], [12, 0]], [[12, 0], [12, 4], [12, 8], [12, 12]],
+                       [[12, 12], [8, 12], [4, 12], [0, 12]], [[0, 12], [0, 8], [0, 4], [0, 0]]], float)
+    return VectorPath(subpaths=(square, np.concatenate([way, bz.reverse_chain(way)])), closed=True)
+
+
+def _painted(path: VectorPath, width: float) -> np.ndarray:
+    from semlayer.io.svg_write import path_data
+
+    svg = (
+        '<svg xmlns="http://www.w3.org/2000/svg" viewBox="-4 -4 32 24">'
+        f'<path fill="#fff" fill-rule="evenodd" stroke="#000" stroke-width="{width}" stroke-linejoin="round" '
+        f'stroke-linecap="round" d="{path_data(path, 3)}"/></svg>'
+    )
+    from semlayer.stages.rasterize import make_canvas
+
+    return render_svg(svg.encode(), make_canvas((-4.0, -4.0, 32.0, 24.0), 256)) >= 0.5
+
+
+def test_a_stub_close_to_its_chord_is_written_once_and_draws_the_same():
+    width = 2.0
+    way = np.array([[[12, 6], [14, 6.3], [16, 6.5], [19, 6.6]]], float)  # bows 0.35 from its chord
+    path = _stub_path(way)
+    out = _open_stubs(path, width)
+    assert out.open_subpaths == (1,) and len(out.subpaths[1]) == 1 and out.node_count == path.node_count - 1
+    np.testing.assert_array_equal(out.subpaths[1], way)
+    before, after = _painted(path, width), _painted(out, width)
+    assert np.count_nonzero(before ^ after) <= 0.002 * np.count_nonzero(before)
+
+
+def test_a_stub_that_bows_far_from_its_chord_stays_forth_and_back():
+    width = 2.0
+    bow = 1.5 * OPEN_STUB_SAGITTA * width / 0.75  # a cubic's midpoint bows 3/4 of its handles' offset
+    way = np.array([[[12, 6], [14, 6 + bow], [17, 6 + bow], [19, 6]]], float)
+    path = _stub_path(way)
+    assert _open_stubs(path, width) is path

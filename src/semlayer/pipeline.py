@@ -125,6 +125,46 @@ check (rings painting over the white of parts between the two layers) one SVG ca
 4 points of fidelity; 0.1 kept a little less of the gain."""
 
 
+OPEN_STUB_SAGITTA = 0.4
+"""A stub's centre line walked forth and back (a ring that encloses no area) is written
+once, as an open subpath, when it stays within this many stroke widths of its chord: the
+fill of an open subpath closes it with the chord, and the stroke then covers that sliver
+(half a stroke width on each side of the line). Half the nodes, the same drawing."""
+
+
+def _open_stubs(path, width_user: float):
+    """``path`` with each forth-and-back ring whose way out stays within
+    :data:`OPEN_STUB_SAGITTA` ``* width_user`` of its chord replaced by that way out alone,
+    marked open."""
+    import numpy as np
+
+    from semlayer.geometry import bezier as bz
+
+    subpaths = list(path.subpaths)
+    opened = list(path.open_subpaths)
+    for k, sub in enumerate(subpaths):
+        n = len(sub)
+        if k in opened or n < 2 or n % 2:
+            continue
+        half = sub[: n // 2]
+        scale = max(1.0, float(np.abs(sub).max()))
+        if not np.allclose(sub[n // 2 :], bz.reverse_chain(half), atol=1e-9 * scale):
+            continue
+        pts = bz.evaluate(half, np.linspace(0.0, 1.0, 17)).reshape(-1, 2)
+        chord = pts[-1] - pts[0]
+        length = float(np.hypot(*chord))
+        if length <= 0.0:
+            continue
+        off = np.abs(chord[0] * (pts[:, 1] - pts[0, 1]) - chord[1] * (pts[:, 0] - pts[0, 0])) / length
+        if float(off.max()) <= OPEN_STUB_SAGITTA * width_user:
+            subpaths[k] = half.copy()
+            opened.append(k)
+    if len(opened) == len(path.open_subpaths):
+        return path
+    stats = dict(path.stats, nodes=int(sum(len(s) for s in subpaths)))
+    return replace(path, subpaths=tuple(subpaths), open_subpaths=tuple(sorted(opened)), stats=stats)
+
+
 def _piece_rings(drawing, piece, vectorizer, fit):
     """Centre-line rings that draw the ink ``piece``: the input's own stroked centre lines
     where it has them (reuse), else centre lines of the piece's ink."""
@@ -199,12 +239,16 @@ def _undrawn_ink_layers(drawing, layers: tuple[Layer, ...], vectorizer) -> tuple
                     continue
             else:
                 ring = _piece_rings(drawing, piece, vectorizer, fit)
+            if not owner.path.filled:
+                ring = _open_stubs(ring, w * drawing.canvas.scale)
             stats = dict(owner.path.stats)
             stats["undrawn_rings"] = stats.get("undrawn_rings", 0) + len(ring.subpaths)
             stats["nodes"] = stats.get("nodes", 0) + ring.node_count
+            shift = len(owner.path.subpaths)
             path = VectorPath(
                 subpaths=owner.path.subpaths + ring.subpaths, closed=owner.path.closed, stats=stats,
                 filled=owner.path.filled,
+                open_subpaths=owner.path.open_subpaths + tuple(shift + k for k in ring.open_subpaths),
             )
             part = replace(owner.part, amodal=owner.part.amodal | piece)
             out[k] = Layer(part=part, order=owner.order, path=path)

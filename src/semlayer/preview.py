@@ -25,13 +25,14 @@ def skia_path(path: VectorPath):
     import skia
 
     out = skia.Path()
-    for sub in path.subpaths:
+    open_subpaths = set(path.open_subpaths)
+    for index, sub in enumerate(path.subpaths):
         if len(sub) == 0:
             continue
         out.moveTo(float(sub[0, 0, 0]), float(sub[0, 0, 1]))
         for seg in sub:
             out.cubicTo(*(float(v) for v in seg[1:].ravel()))
-        if path.closed:
+        if path.closed and index not in open_subpaths:
             out.close()
     if len(path.subpaths) > 1:
         out.setFillType(skia.PathFillType.kEvenOdd)

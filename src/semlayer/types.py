@@ -144,6 +144,10 @@ class VectorPath:
     """The subpaths are the exact outline of an all-ink part, painted by a black fill and
     no stroke (a solid blob or bar, a dot: a stroke of the drawing's width would round
     off or overshoot it)."""
+    open_subpaths: tuple[int, ...] = ()
+    """Indices of subpaths of a closed path written open (no closing segment): short
+    strokes drawn with the part (a stub on its outline) that lie so close to their chord
+    that the stroke covers what the fill between them and the chord would paint."""
 
     @property
     def node_count(self) -> int:

@@ -21,6 +21,13 @@ def test_curves_zero_length_segments_and_open_paths():
     assert d == "M0 0C0 5 5 10 10 10"
 
 
+def test_open_subpaths_of_a_closed_path_get_no_closing_segment():
+    square = np.stack([line((0, 0), (10, 0)), line((10, 0), (10, 10)), line((10, 10), (0, 10)), line((0, 10), (0, 0))])
+    stub = np.stack([line((10, 5), (14, 5))])
+    d = path_data(VectorPath(subpaths=(square, stub), open_subpaths=(1,)), 1)
+    assert d == "M0 0L10 0L10 10L0 10ZM10 5L14 5"
+
+
 def test_decimals_follow_the_view_box_scale():
     assert coordinate_decimals(1.0) == 1  # 512 px view box: 0.1 px
     assert coordinate_decimals(24 / 512) == 3  # 24-unit icon grid

@@ -35,7 +35,8 @@ def _fmt(value: float, decimals: int) -> str:
 def path_data(path: VectorPath, decimals: int) -> str:
     """SVG path data of cubic subpaths, dropping segments that round to zero length."""
     parts: list[str] = []
-    for sub in path.subpaths:
+    open_subpaths = set(path.open_subpaths)
+    for index, sub in enumerate(path.subpaths):
         raw = np.asarray(sub, dtype=np.float64)
         if len(raw) == 0:
             continue
@@ -51,7 +52,7 @@ def path_data(path: VectorPath, decimals: int) -> str:
                 cmds.append(f"L{f(seg[3])}")
             else:
                 cmds.append(f"C{f(seg[1])} {f(seg[2])} {f(seg[3])}")
-        if path.closed:
+        if path.closed and index not in open_subpaths:
             if np.allclose(keep[-1][0][3], keep[0][0][0]) and cmds[-1].startswith("L"):
                 cmds.pop()
             cmds.append("Z")

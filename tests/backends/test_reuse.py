@@ -259,6 +259,28 @@ def test_open_strokes_of_stroked_input_are_the_input_paths():
         np.testing.assert_allclose(sub, want.curves, atol=1e-9)
 
 
+def test_curves_clipped_away_are_not_reused():
+    # A circle clipped to its left half, crossed by a bar whose right end meets the place
+    # where the circle's (clipped) right side would run: that side is not drawn, so the bar
+    # keeps its own straight end and square corners.
+    svg = (
+        b'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 24 24">'
+        b'<clipPath id="k"><rect width="12" height="24"/></clipPath>'
+        b'<circle cx="12" cy="12" r="8" fill="none" stroke="#000" stroke-width="2" clip-path="url(#k)"/>'
+        b'<rect x="4" y="10" width="16" height="4" fill="none" stroke="#000" stroke-width="2"/></svg>'
+    )
+    icon = decompose(svg, config=REUSE)
+    (bar,) = [layer for layer in icon.layers if layer.part.kind == "closed"]
+    (chain,) = bar.path.subpaths
+    right = chain[chain[:, :, 0].min(axis=1) > 12.0]  # the segments on the right half
+    assert len(right) and all(_is_line(s) for s in right)
+    ends = np.concatenate([right[:, 0], right[:, 3]])
+    assert {(round(x, 6), round(y, 6)) for x, y in ends} >= {(20.0, 10.0), (20.0, 14.0)}
+    canvas = make_canvas((0.0, 0.0, 24.0, 24.0), 512)
+    out, want = (render_svg(x, canvas) >= 0.5 for x in (icon.to_svg().encode(), svg))
+    assert iou(out, want) > 0.95  # the arcs' round caps reach past the clip's straight cuts
+
+
 def test_bitmap_input_falls_back_to_the_fit_vectorizer():
     import io
 

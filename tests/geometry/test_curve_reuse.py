@@ -95,6 +95,52 @@ def test_ink_side_reads_the_coverage():
     assert cr.ink_side(np.stack([top, bottom, outside]), cov, probe=1.5).tolist() == [1, 1, 0]
 
 
+def _stroke_coverage(chain: np.ndarray, width: float, size: int = 100) -> np.ndarray:
+    """Coverage of a stroked chain, by distance from the centre line's dense samples."""
+    pts = polyline(chain, 0.25)
+    yy, xx = np.mgrid[0:size, 0:size] + 0.5
+    d = np.hypot(xx[..., None] - pts[:, 0], yy[..., None] - pts[:, 1]).min(axis=-1)
+    return (d <= width / 2).astype(np.float64)
+
+
+def test_drawn_stretches_cut_a_clipped_circle_exactly():
+    circle = circle_chain(50.0, 50.0, 30.0)  # starts at (80, 50), clockwise (down first)
+    cov = _stroke_coverage(circle, 6.0)
+    assert [len(p) for p, closed in cr.drawn_stretches(circle, True, cov, reach=2.0)] == [4]
+    cov[:, 50:] = 0.0  # clipped to x < 50: the left half is drawn
+    (piece, closed), = cr.drawn_stretches(circle, True, cov, reach=2.0)
+    assert not closed
+    # the left half, from the bottom to the top (ends within a sample spacing, or on a knot)
+    assert piece[0, 0, 0] <= 50.5 and piece[-1, 3, 0] <= 50.5
+    assert abs(piece[0, 0, 1] - 80.0) < 0.5 and abs(piece[-1, 3, 1] - 20.0) < 0.5
+    on_circle = np.hypot(*(cr._point_rows(piece, np.full(len(piece), 0.3)) - 50.0).T)
+    np.testing.assert_allclose(on_circle, 30.0, atol=0.01)  # pieces of the input's cubics
+    assert cr.drawn_stretches(circle, True, np.zeros_like(cov)) == []
+
+
+def test_drawn_stretches_bridge_short_gaps_and_need_the_whole_band():
+    line = bz.line_cubic(np.array([5.0, 50.0]), np.array([95.0, 50.0]))[None]
+    cov = _stroke_coverage(line, 8.0)
+    cov[:, 40] = 0.0  # a one-pixel break: still drawn as one stretch
+    assert len(cr.drawn_stretches(line, False, cov, reach=3.0)) == 1
+    cov[:, 40:60] = 0.0  # a 20 px gap: two stretches, ending at it
+    a, b = cr.drawn_stretches(line, False, cov, reach=3.0)
+    assert abs(a[0][-1, 3, 0] - 40.0) <= 1.0 and abs(b[0][0, 0, 0] - 60.0) <= 1.0
+    # a thinner stroke along the centre line does not cover the band of a wide one
+    thin = _stroke_coverage(line, 2.0)
+    assert len(cr.drawn_stretches(line, False, thin, reach=0.0)) == 1
+    assert cr.drawn_stretches(line, False, thin, reach=3.0) == []
+
+
+def test_only_clipped_stroke_chains_are_cut_to_the_ink():
+    circle = circle_chain(50.0, 50.0, 30.0)
+    hidden = np.zeros((100, 100))  # e.g. all of it under a white face above
+    free = cr.reuse_candidates([stroke(circle)], stroke_width=6.0, coverage=hidden)
+    assert len(free) == 1 and np.array_equal(free.chains[0], circle)
+    clipped = CurveChain(circle, True, "stroke", 6.0, np.zeros(4, bool), 0, clipped=True)
+    assert len(cr.reuse_candidates([clipped], stroke_width=6.0, coverage=hidden)) == 0
+
+
 # -- merges -------------------------------------------------------------------------------
 def test_merge_restores_a_split_cubic_and_respects_corners_and_groups():
     quarter = circle_chain(0.0, 0.0, 50.0)[0]

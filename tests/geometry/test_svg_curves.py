@@ -85,10 +85,33 @@ def test_shape_transform_applies_to_arcs():
         ('<path d="M0 0H10V10Z" opacity="0"/>', []),
         ('<g style="display:none"><path d="M0 0H10V10Z"/></g>', []),
         ('<path d="M0 0H10V10Z" fill="none"/>', []),
+        # a light stroke is no ink (a white knock-out line)
+        ('<path d="M0 0H10V10" fill="none" stroke="#fff" stroke-width="2"/>', []),
+        # shapes that define a mask, clip path, pattern or marker are not drawn as shapes
+        ('<mask id="m"><rect width="100" height="100" fill="#fff"/><circle cx="5" cy="5" r="2"/></mask>', []),
+        ('<clipPath id="k"><rect width="50" height="100"/></clipPath>', []),
+        ('<pattern id="p" width="4" height="4"><path d="M0 0H4V4Z"/></pattern>', []),
+        ('<marker id="a"><path d="M0 0L5 5L0 5Z"/></marker>', []),
     ],
 )
 def test_paint_tagging(element, paints):
     assert [c.paint for c in read_curves(svg(element))] == paints
+
+
+def test_clipped_and_masked_shapes_are_marked():
+    chains = read_curves(
+        svg(
+            '<clipPath id="k"><rect width="50" height="100"/></clipPath>',
+            '<mask id="m"><rect width="100" height="100" fill="#fff"/></mask>',
+            '<g clip-path="url(#k)"><g><circle cx="50" cy="50" r="30" fill="none" stroke="#000"/></g></g>',
+            '<path d="M0 0H10" stroke="#000" mask="url(#m)"/>',
+            '<path d="M0 20H10" stroke="#000" style="clip-path: url(#k)"/>',
+            '<path d="M0 40H10" stroke="#000"/>',
+        )
+    )
+    assert [(c.paint, c.clipped) for c in chains] == [("stroke", True)] * 3 + [("stroke", False)]
+    # the flag survives the move to pixels
+    assert chains_to_pixels(chains, 0.5, (0.0, 0.0))[0].clipped
 
 
 def test_subpaths_and_zero_length_segments():

@@ -81,6 +81,17 @@ SIDE_PROBE = 1.5
 """Distance along the normal (at most ``w / 2``) at which the ink side of an edge is probed."""
 SIDE_CONTRAST = 0.5
 """An edge is a stroke side when the coverage on its two sides differs by this much."""
+STROKE_INK = 0.5
+"""A stroked input curve is drawn where the rendered coverage at its centre line is at least
+this (times the stroke width, for strokes under a pixel wide) ..."""
+STROKE_INK_MARGIN = 1.0
+"""... at its centre line and to either side of it up to this many pixels from the stroke's
+edge (the whole band a drawn stroke paints) ..."""
+STROKE_INK_GAP = 1.5
+"""... and off the ink where it stays below that for more than this many pixels of its length:
+for a curve under a ``clip-path`` or ``mask``, clipped away (or hidden under a white shape
+above it: that cannot be told apart). Only the drawn stretches of such curves are
+candidates, so that outlines do not reuse geometry the input cuts away."""
 SAMPLE_SPACING = 1.0
 """Candidates are sampled about this densely for the nearest-neighbour search (distances
 are then measured to the samples' tangent lines)."""
@@ -268,10 +279,11 @@ def reuse_candidates(
     """The candidate reuse curves of a drawing's input chains (already in pixels).
 
     ``chains``: :class:`~semlayer.geometry.svg_curves.CurveChain` in pixel coordinates.
-    Stroked chains are their own candidates. Fill chains (flattened strokes) are offset by
-    ``stroke_width / 2`` towards the ink, read from ``coverage`` (float ``(H, W)`` in [0, 1],
-    the rendered drawing) at :data:`SIDE_PROBE` px on either side of each segment; without
-    ``coverage`` fill chains give no candidates. Segments whose two sides do not differ
+    Stroked chains are their own candidates; those of clipped or masked shapes only where
+    they are drawn (with ``coverage``: :func:`drawn_stretches`). Fill chains (flattened
+    strokes) are offset by ``stroke_width / 2`` towards the ink, read from ``coverage``
+    (float ``(H, W)`` in [0, 1], the rendered drawing) at :data:`SIDE_PROBE` px on either
+    side of each segment; without ``coverage`` fill chains give no candidates. Segments whose two sides do not differ
     (inside the ink or outside it) are not stroke sides and are left out.
     ``merge_tolerance``: see :func:`merge_segments` (default :data:`MERGE_TOLERANCE`; 0 keeps
     the input's segments).
@@ -297,11 +309,21 @@ def reuse_candidates(
     n_input = 0
     # Fill chains: every segment's ink side, then all offsets in one batch.
     fills = [(k, ch) for k, ch in enumerate(chains) if ch.paint == "fill"]
-    # Stroked chains: the input's centre lines themselves.
+    # Stroked chains: the input's centre lines themselves, where the input draws them.
     for k, chain in enumerate(chains):
         if chain.paint == "stroke":
-            out.append((np.asarray(chain.curves, dtype=np.float64).copy(), bool(chain.closed), 0.0, k, 0.0))
-            n_input += len(chain.curves)
+            curves = np.asarray(chain.curves, dtype=np.float64)
+            n_input += len(curves)
+            if coverage is None or not chain.clipped:
+                # Unclipped: all of it is the shape's, the stretches hidden under white faces
+                # above it too (the input's own record of what is hidden).
+                out.append((curves.copy(), bool(chain.closed), 0.0, k, 0.0))
+                continue
+            sw = float(chain.stroke_width)
+            level = STROKE_INK * min(1.0, sw)
+            reach = max(0.0, 0.5 * sw - STROKE_INK_MARGIN)
+            for piece, closed in drawn_stretches(curves, bool(chain.closed), coverage, level=level, reach=reach):
+                out.append((piece, closed, 0.0, k, 0.0))
     if fills and coverage is not None:
         # Same-side runs of every fill chain, laid end to end: (segments, lines, run id).
         run_segs, run_lines, run_id, runs = [], [], [], []
@@ -344,6 +366,69 @@ def reuse_candidates(
         max_error=max((o[4] for o in out), default=0.0),
         input_segments=n_input,
     )
+
+
+def drawn_stretches(
+    curves: np.ndarray,
+    closed: bool,
+    coverage: np.ndarray,
+    *,
+    level: float = STROKE_INK,
+    gap: float = STROKE_INK_GAP,
+    reach: float = 0.0,
+) -> list[tuple[np.ndarray, bool]]:
+    """The stretches of a chain ``(N, 4, 2)`` (pixels) that lie on the ink: where
+    ``coverage`` (``(H, W)`` in [0, 1]) reaches ``level`` at the curve and ``reach`` pixels
+    to either side of it (a stroke's band: half its width less a pixel). Runs off the ink longer
+    than ``gap`` pixels are cut out exactly (at sample positions :data:`SAMPLE_SPACING`
+    apart); shorter ones are kept. Returns ``(piece, closed)`` pairs: the whole chain when it
+    is all drawn, nothing when none of it is.
+
+    >>> cov = np.zeros((10, 20)); cov[:, :10] = 1.0          # ink on the left half only
+    >>> seg = bz.line_cubic(np.array([2., 5.]), np.array([18., 5.]))[None]
+    >>> [(round(float(p[0, 0, 0]), 1), round(float(p[-1, 3, 0]), 1)) for p, _ in drawn_stretches(seg, False, cov)]
+    [(2.0, 10.0)]
+    """
+    c = np.asarray(curves, dtype=np.float64)
+    xy, tan, _, uu, _ = _sample([c])
+    on = _bilinear(coverage, xy) >= level
+    if reach > 0:  # the stroke's band, not only its centre line
+        normal = np.stack([-tan[:, 1], tan[:, 0]], axis=1) * reach
+        on &= (_bilinear(coverage, xy + normal) >= level) & (_bilinear(coverage, xy - normal) >= level)
+    if on.all():
+        return [(c.copy(), closed)]
+    if not on.any():
+        return []
+    n = len(on)
+    if closed:  # start where an off run starts: then no run wraps around the end
+        first = int(np.flatnonzero(~on & np.roll(on, 1))[0])
+        order = np.roll(np.arange(n), -first)
+    else:
+        order = np.arange(n)
+    xy, uu, on = xy[order], uu[order], on[order].copy()
+    step = np.hypot(*np.diff(xy, axis=0).T)
+    arc = np.concatenate([[0.0], np.cumsum(step)])
+    # Off runs [lo, hi) between drawn samples less than ``gap`` apart count as drawn.
+    edges = np.flatnonzero(np.diff(np.concatenate([[1], on.astype(np.int8), [1]])))
+    for lo, hi in zip(edges[::2], edges[1::2]):
+        if hi == n or (lo == 0 and not closed):
+            continue  # an open chain's ends stay cut (a closed one, rotated, has none)
+        before = arc[lo - 1] if lo > 0 else -float(np.hypot(*(xy[0] - xy[-1])))
+        if arc[hi] - before <= gap:
+            on[lo:hi] = True
+    pieces: list[tuple[np.ndarray, bool]] = []
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], on.astype(np.int8), [0]])))
+    for lo, hi in zip(edges[::2], edges[1::2]):  # drawn runs [lo, hi)
+        length = arc[hi - 1] - arc[lo]
+        if length <= max(gap, MIN_PIECE):
+            continue
+        piece = _span(c, closed, float(uu[lo]), float(uu[hi - 1]), True)
+        if piece is None or not len(piece):
+            continue
+        if closed and np.array_equal(piece[0, 0], piece[-1, 3]):
+            continue  # both ends snapped to one knot: the span became the whole ring
+        pieces.append((piece, False))
+    return pieces
 
 
 def ink_side(curves: np.ndarray, coverage: np.ndarray, *, probe: float) -> np.ndarray:

@@ -69,6 +69,9 @@ class CurveChain:
     """``(N,)`` bool: the segment is straight (a line cubic, control points at 1/3, 2/3)."""
     element: int
     """Index of the source shape in document order (chains of one shape share it)."""
+    clipped: bool = False
+    """The shape (or a group around it) has a ``clip-path`` or ``mask``: parts of the curve
+    may not be drawn at all."""
 
     def __post_init__(self) -> None:
         c = np.asarray(self.curves)
@@ -90,6 +93,7 @@ class CurveChain:
             stroke_width=self.stroke_width / scale,
             lines=self.lines.copy(),
             element=self.element,
+            clipped=self.clipped,
         )
 
 
@@ -99,7 +103,10 @@ def read_curves(svg_bytes: bytes, view_box: tuple[float, float, float, float] | 
     ``view_box``: the user coordinate system to report in (default: the root's viewBox;
     required when the root has none, e.g. the ``(0, 0, width, height)`` that
     :func:`semlayer.io.read.read_icon` assumes). Shapes that are hidden (``display:none``,
-    ``visibility:hidden``, zero opacity) or paint nothing are skipped. Raises ``ValueError``
+    ``visibility:hidden``, zero opacity), paint nothing dark (light fills and strokes are no
+    ink) or stand inside a ``<mask>``, ``<clipPath>``, ``<pattern>`` or ``<marker>`` are
+    skipped; those under a ``clip-path`` or ``mask`` are marked
+    :attr:`CurveChain.clipped`. Raises ``ValueError``
     for a document that cannot be parsed or has no coordinate system.
     """
     import svgelements as se
@@ -113,6 +120,7 @@ def read_curves(svg_bytes: bytes, view_box: tuple[float, float, float, float] | 
     root.set("width", repr(vw))
     root.set("height", repr(vh))
     root.set("preserveAspectRatio", "none")
+    _mark_undrawn(root)
     try:
         doc = se.SVG.parse(io.BytesIO(ET.tostring(root)), reify=True)
     except Exception as exc:  # svgelements raises assorted errors on odd input
@@ -124,10 +132,11 @@ def read_curves(svg_bytes: bytes, view_box: tuple[float, float, float, float] | 
     for elem in doc.elements():
         if not isinstance(elem, se.Shape) or isinstance(elem, se.SVGText):
             continue
-        if not _visible(elem):
+        if not _visible(elem) or _SKIP in elem.values:
             continue
+        clipped = _CLIPPED in elem.values
         fill = _dark(elem.fill)
-        stroke_w = _stroke_width(elem)
+        stroke_w = _stroke_width(elem) if _dark(elem.stroke) else 0.0  # a light stroke is no ink
         if not fill and stroke_w == 0.0:
             continue
         path = se.Path(elem)
@@ -136,14 +145,14 @@ def read_curves(svg_bytes: bytes, view_box: tuple[float, float, float, float] | 
         subpaths = _subpaths(path, origin, ZERO_SEGMENT * size)
         for curves, lines, closed in subpaths:
             if stroke_w > 0.0:
-                chains.append(CurveChain(curves.copy(), closed, "stroke", stroke_w, lines.copy(), element))
+                chains.append(CurveChain(curves.copy(), closed, "stroke", stroke_w, lines.copy(), element, clipped))
             if fill:
                 c, ln = curves, lines
                 if not closed:  # filling closes the subpath with a straight line
                     c, ln = _close(c, ln, ZERO_SEGMENT * size)
                 if abs(chain_area(c)) <= MIN_FILL_AREA * vw * vh:
                     continue
-                chains.append(CurveChain(c, True, "fill", 0.0, ln, element))
+                chains.append(CurveChain(c, True, "fill", 0.0, ln, element, clipped))
         element += 1
     return tuple(chains)
 
@@ -204,6 +213,38 @@ def _view_box(root: ET.Element, given: tuple[float, float, float, float] | None)
     if len(vb) != 4 or not all(math.isfinite(v) for v in vb) or vb[2] <= 0 or vb[3] <= 0:
         raise ValueError(f"view_box must be 4 finite numbers with positive size, got {vb!r}")
     return vb  # type: ignore[return-value]
+
+
+_SKIP = "data-semlayer-undrawn"
+_CLIPPED = "data-semlayer-clipped"
+_NOT_DRAWN = {"mask", "clipPath", "pattern", "marker"}
+"""Containers whose shapes are never drawn as shapes (svgelements already leaves out
+``<defs>`` and ``<symbol>`` and draws them where a ``<use>`` refers to them)."""
+
+
+def _mark_undrawn(root: ET.Element) -> None:
+    """Tag the shapes inside :data:`_NOT_DRAWN` containers (svgelements lists a mask's or a
+    pattern's shapes as if they were drawn) and those under a ``clip-path`` or ``mask``."""
+
+    def style_has(elem: ET.Element, name: str) -> bool:
+        style = elem.attrib.get("style", "")
+        return any(d.split(":", 1)[0].strip() == name and "url(" in d for d in style.split(";") if ":" in d)
+
+    def walk(elem: ET.Element, skip: bool, clipped: bool) -> None:
+        name = elem.tag.rsplit("}", 1)[-1]
+        skip = skip or name in _NOT_DRAWN
+        clipped = clipped or any(
+            "url(" in elem.attrib.get(a, "") or style_has(elem, a) for a in ("clip-path", "mask")
+        )
+        if skip:
+            elem.set(_SKIP, "1")
+        if clipped:
+            elem.set(_CLIPPED, "1")
+        for child in elem:
+            walk(child, skip, clipped)
+
+    for child in root:
+        walk(child, False, False)
 
 
 def _visible(elem) -> bool:

@@ -31,3 +31,15 @@ def test_open_subpaths_of_a_closed_path_get_no_closing_segment():
 def test_decimals_follow_the_view_box_scale():
     assert coordinate_decimals(1.0) == 1  # 512 px view box: 0.1 px
     assert coordinate_decimals(24 / 512) == 3  # 24-unit icon grid
+
+
+def test_straight_segments_are_told_from_curves_at_a_millionth():
+    from semlayer.io.svg_write import _lines
+
+    p0, p3 = np.array([10.0, 20.0]), np.array([400.0, -30.0])
+    line = np.stack([p0, p0 + (p3 - p0) / 3, p0 + 2 * (p3 - p0) / 3, p3])
+    near = line.copy()
+    near[1] += 1e-5  # far below a pixel, within a millionth of the coordinates (400)
+    bent = line.copy()
+    bent[2] += 0.01
+    assert _lines(np.stack([line, near, bent])).tolist() == [True, True, False]

@@ -40,7 +40,7 @@ def path_data(path: VectorPath, decimals: int) -> str:
         raw = np.asarray(sub, dtype=np.float64)
         if len(raw) == 0:
             continue
-        lines = [_is_line(seg) for seg in raw]  # decided before rounding moves the handles
+        lines = _lines(raw).tolist()  # decided before rounding moves the handles
         rounded = np.round(raw, decimals)
         keep = [(seg, line) for seg, line in zip(rounded, lines) if np.abs(seg - seg[0]).max() > 0]
         if not keep:
@@ -60,11 +60,15 @@ def path_data(path: VectorPath, decimals: int) -> str:
     return "".join(parts)
 
 
-def _is_line(seg: np.ndarray) -> bool:
-    """A cubic whose control points lie on its chord, at a third and two thirds."""
-    p0, p1, p2, p3 = seg
-    tol = 1e-6 * max(1.0, float(np.abs(seg).max()))
-    return bool(np.allclose(p1, p0 + (p3 - p0) / 3, atol=tol) and np.allclose(p2, p0 + 2 * (p3 - p0) / 3, atol=tol))
+def _lines(segs: np.ndarray) -> np.ndarray:
+    """Which segments of ``(N, 4, 2)`` are straight: control points on the chord at a third
+    and two thirds (to a millionth of the coordinates' size)."""
+    p0, p1, p2, p3 = (segs[:, k] for k in range(4))
+    tol = 1e-6 * np.maximum(1.0, np.abs(segs).max(axis=(1, 2)))[:, None]
+    q1, q2 = p0 + (p3 - p0) / 3, p0 + 2 * (p3 - p0) / 3
+    # np.allclose's test, |a - b| <= atol + rtol |b| with its rtol of 1e-5
+    near = lambda a, b: (np.abs(a - b) <= tol + 1e-5 * np.abs(b)).all(axis=1)  # noqa: E731
+    return near(p1, q1) & near(p2, q2)
 
 
 def layered_svg(icon: LayeredIcon, *, decimals: int | None = None) -> str:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 
@@ -18,6 +20,42 @@ def bbox(mask: np.ndarray, margin: int = 0) -> tuple[slice, slice] | None:
     )
 
 
+DISK_MAX_RADIUS = 12
+"""Radii (pixels) up to which :func:`dilate` and :func:`erode` sweep a disk row by row; a
+distance transform beyond (its cost does not grow with the radius). Both give the same
+pixels."""
+
+
+def _row_spread(mask: np.ndarray, k: int) -> np.ndarray:
+    """Pixels with a ``mask`` pixel at most ``k`` columns away in their row."""
+    if k <= 0:
+        return mask.copy()
+    h, w = mask.shape
+    cs = np.zeros((h, w + 2 * k + 1), dtype=np.int32)
+    np.cumsum(mask, axis=1, out=cs[:, k + 1 : w + k + 1])
+    cs[:, w + k + 1 :] = cs[:, w + k : w + k + 1]
+    return (cs[:, 2 * k + 1 : 2 * k + 1 + w] - cs[:, :w]) > 0
+
+
+def _disk_dilate(mask: np.ndarray, radius: float) -> np.ndarray:
+    """Pixels whose centre lies within ``radius`` of a ``mask`` pixel centre, within the
+    array: for every row offset, the rows spread by the disk's half-width there."""
+    h, _ = mask.shape
+    r = int(math.floor(radius))
+    out = np.zeros_like(mask)
+    spread: dict[int, np.ndarray] = {}
+    for dy in range(-min(r, h - 1), min(r, h - 1) + 1):
+        k = int(math.floor(math.sqrt(max(radius * radius - dy * dy, 0.0))))
+        if k not in spread:
+            spread[k] = _row_spread(mask, k)
+        rows = spread[k]
+        if dy >= 0:
+            out[dy:] |= rows[: h - dy]
+        else:
+            out[: h + dy] |= rows[-dy:]
+    return out
+
+
 def dilate(mask: np.ndarray, radius: float) -> np.ndarray:
     """Euclidean dilation: pixels whose centre lies within ``radius`` of a ``mask`` pixel centre."""
     from scipy import ndimage
@@ -28,7 +66,10 @@ def dilate(mask: np.ndarray, radius: float) -> np.ndarray:
     box = bbox(mask, m)
     out = np.zeros_like(mask)
     crop = mask[box]
-    out[box] = ndimage.distance_transform_edt(~crop) <= radius
+    if radius <= DISK_MAX_RADIUS:
+        out[box] = _disk_dilate(crop, radius)
+    else:
+        out[box] = ndimage.distance_transform_edt(~crop) <= radius
     return out
 
 
@@ -41,7 +82,10 @@ def erode(mask: np.ndarray, radius: float) -> np.ndarray:
     box = bbox(mask, 2)
     out = np.zeros_like(mask)
     crop = np.pad(mask[box], 1)
-    out[box] = ndimage.distance_transform_edt(crop)[1:-1, 1:-1] > radius
+    if radius <= DISK_MAX_RADIUS:
+        out[box] = ~_disk_dilate(~crop, radius)[1:-1, 1:-1]
+    else:
+        out[box] = ndimage.distance_transform_edt(crop)[1:-1, 1:-1] > radius
     return out
 
 

@@ -220,7 +220,8 @@ def fill_rings(rings: list[np.ndarray], shape: tuple[int, int], *, evenodd: bool
     canvas.clear(skia.ColorBLACK)
     path = skia.Path()
     for ring in rings:
-        path.addPoly([skia.Point(float(x) - x0, float(y) - y0) for x, y in ring], True)
+        r = np.asarray(ring, dtype=np.float64)
+        path.addPoly(list(map(skia.Point, (r[:, 0] - x0).tolist(), (r[:, 1] - y0).tolist())), True)
     path.setFillType(skia.PathFillType.kEvenOdd if evenodd else skia.PathFillType.kWinding)
     canvas.drawPath(path, skia.Paint(AntiAlias=False, Color=skia.ColorWHITE))
     img = surface.makeImageSnapshot().toarray()

@@ -242,6 +242,29 @@ def test_a_closed_input_curve_met_all_round_comes_back_whole(body, centre, radiu
     assert iou(out, want) > 0.98
 
 
+def test_a_zero_length_handle_does_not_throw_the_outline_off_its_curve():
+    # lucide's cat: the left ear's cubic starts with a handle of zero length ("c0 0 ..."),
+    # where the curve's derivative vanishes. The face is the input outline itself, every
+    # segment once: no bridge doubling back over the ear.
+    face = (
+        "M12 5c.67 0 1.35.09 2 .26c1.78-2 5.03-2.84 6.42-2.26c1.4.58-.42 7-.42 7c.57 1.07 1 2.24 "
+        "1 3.44C21 17.9 16.97 21 12 21s-9-3-9-7.56c0-1.25.5-2.4 1-3.44c0 0-1.89-6.42-.5-7s4.72.23 "
+        "6.5 2.23A9 9 0 0 1 12 5"
+    )
+    svg = LUCIDE.format(f'<path d="{face}m-4 9v.5m8-.5v.5"/><path d="M11.25 16.25h1.5L12 17z"/>')
+    icon = decompose(svg.encode(), config=REUSE)
+    layer = max(icon.layers, key=lambda layer: layer.part.visible.sum())
+    assert layer.path.stats["bridges"] == 0
+    (sub,) = layer.path.subpaths
+    want = read_curves(svg.encode())[0]
+    assert len(sub) == len(want.curves) == 10
+    got = {tuple(np.round(s[0], 6)) for s in sub}
+    assert got == {tuple(np.round(s[0], 6)) for s in want.curves}
+    canvas = make_canvas((0.0, 0.0, 24.0, 24.0), 512)
+    out, ref = (render_svg(x.encode(), canvas) >= 0.5 for x in (icon.to_svg(), svg))
+    assert iou(out, ref) > 0.99
+
+
 def test_open_strokes_of_stroked_input_are_the_input_paths():
     svg = (
         b'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 24 24" fill="none" stroke="#000" '

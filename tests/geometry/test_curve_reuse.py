@@ -132,6 +132,14 @@ def test_drawn_stretches_bridge_short_gaps_and_need_the_whole_band():
     assert cr.drawn_stretches(line, False, thin, reach=3.0) == []
 
 
+def test_samples_at_a_zero_length_handle_keep_a_direction_and_a_speed():
+    seg = np.array([[[0.0, 0.0], [0.0, 0.0], [10.0, 0.0], [10.0, 10.0]]])  # p0 == p1
+    xy, tan, _, uu, speed = cr._sample([seg])
+    np.testing.assert_allclose(tan[0], [1.0, 0.0])  # towards p2, the limit direction
+    np.testing.assert_allclose(tan[-1], [0.0, 1.0])
+    assert speed.min() >= cr.SPEED_FLOOR * 20.0 - 1e-9  # the polygon is 20 long
+
+
 def test_only_clipped_stroke_chains_are_cut_to_the_ink():
     circle = circle_chain(50.0, 50.0, 30.0)
     hidden = np.zeros((100, 100))  # e.g. all of it under a white face above

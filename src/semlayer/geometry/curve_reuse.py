@@ -93,6 +93,10 @@ for a curve under a ``clip-path`` or ``mask``, clipped away (or hidden under a w
 above it: that cannot be told apart). Only the drawn stretches of such curves are
 candidates, so that outlines do not reuse geometry the input cuts away."""
 SAMPLE_SPACING = 1.0
+SPEED_FLOOR = 0.25
+"""Speeds ``|dB/dt|`` below this share of a segment's control polygon length count as this
+when a ring vertex's parameter is estimated from its nearest sample (a zero-length handle
+has speed 0 at its end)."""
 """Candidates are sampled about this densely for the nearest-neighbour search (distances
 are then measured to the samples' tangent lines)."""
 MATCH_TOLERANCE = 0.6
@@ -913,10 +917,23 @@ def _sample(chains: list[np.ndarray]) -> tuple[np.ndarray, ...]:
     xy = np.einsum("sk,skd->sd", np.stack([mt**3, 3 * mt * mt * t, 3 * mt * t * t, t**3], axis=1), cc)
     der = np.einsum("sk,skd->sd", np.stack([mt * mt, 2 * mt * t, t * t], axis=1), 3.0 * np.diff(cc, axis=1))
     norm = np.hypot(der[:, 0], der[:, 1])
-    speed = np.maximum(norm, 1e-9)
-    der = np.where((norm > 1e-12)[:, None], der, cc[:, 3] - cc[:, 0])
+    # Where the derivative (nearly) vanishes, at a handle of zero length, a foot's position is
+    # estimated with a floor on the speed (a fraction of the segment's polygon length), so
+    # that it stays near its sample, and the tangent is the curve's limit direction there.
+    speed = np.maximum(norm, np.maximum(SPEED_FLOOR * poly[seg_of], 1e-9))
+    der = np.where((norm > 1e-12)[:, None], der, _limit_tangents(cc, t))
     tan = der / np.maximum(np.hypot(der[:, 0], der[:, 1]), 1e-300)[:, None]
     return xy, tan, cid[seg_of], sidx[seg_of] + t, speed
+
+
+def _limit_tangents(c: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Directions ``(S, 2)`` of cubics ``(S, 4, 2)`` where their derivative vanishes: at
+    ``t < 1/2`` the first control point away from the start, at ``t >= 1/2`` the end away
+    from the last one that differs (zero for a cubic that is one point)."""
+    start = c[:, 1:] - c[:, :1]  # p1 - p0, p2 - p0, p3 - p0
+    end = c[:, 3:] - c[:, 2::-1]  # p3 - p2, p3 - p1, p3 - p0
+    pick = lambda d: d[np.arange(len(d)), np.argmax(np.abs(d).max(axis=2) > 1e-12, axis=1)]  # noqa: E731
+    return np.where((t < 0.5)[:, None], pick(start), pick(end))
 
 
 def _normals(c: np.ndarray, t: np.ndarray) -> np.ndarray:

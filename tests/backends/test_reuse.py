@@ -265,6 +265,28 @@ def test_a_zero_length_handle_does_not_throw_the_outline_off_its_curve():
     assert iou(out, ref) > 0.99
 
 
+def test_a_short_stretch_at_a_corner_is_not_taken_for_the_whole_ring():
+    # lucide's plane-takeoff: where the outline's centre line bunches at a sharp corner, one
+    # contact stretch is cut to a piece shorter than half its own run. That is the sign of a
+    # stretch running all round a closed curve, but only when the run is most of the curve:
+    # else the whole outline came in twice, with two bridges between the copies.
+    body = (
+        '<path d="M2 22h20M6.36 17.4L4 17l-2-4l1.1-.55a2 2 0 0 1 1.8 0l.17.1a2 2 0 0 0 1.8 0L8 12L5 6'
+        "l.9-.45a2 2 0 0 1 2.09.2l4.02 3a2 2 0 0 0 2.1.2l4.19-2.06a2.4 2.4 0 0 1 1.73-.17L21 7a1.4 1.4 "
+        '0 0 1 .87 1.99l-.38.76c-.23.46-.6.84-1.07 1.08L7.58 17.2a2 2 0 0 1-1.22.18Z"/>'
+    )
+    svg = LUCIDE.format(body)
+    icon = decompose(svg.encode(), config=REUSE)
+    (plane,) = [layer for layer in icon.layers if layer.part.kind == "closed"]
+    assert plane.path.stats["bridges"] == 0
+    (sub,) = plane.path.subpaths
+    outline = read_curves(svg.encode())[1]
+    assert len(sub) <= len(outline.curves)  # each input segment at most once
+    canvas = make_canvas((0.0, 0.0, 24.0, 24.0), 512)
+    out, ref = (render_svg(x.encode(), canvas) >= 0.5 for x in (icon.to_svg(), svg))
+    assert iou(out, ref) > 0.99
+
+
 def test_open_strokes_of_stroked_input_are_the_input_paths():
     svg = (
         b'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 24 24" fill="none" stroke="#000" '

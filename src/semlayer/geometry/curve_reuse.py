@@ -1057,9 +1057,17 @@ def reuse_ring(
         p = _Piece(chain_id, forward, i0, i1, feet[2 * k], feet[2 * k + 1])
         chain, closed = candidates.chains[chain_id], candidates.closed[chain_id]
         p.segs = _span(chain, closed, p.u0, p.u1, forward)
-        if closed and p.segs is not None and float(_lengths(p.segs).sum()) < 0.5 * float(arc[i1] - arc[i0]):
+        run = float(arc[i1] - arc[i0])
+        if (
+            closed
+            and p.segs is not None
+            and float(_lengths(p.segs).sum()) < 0.5 * run
+            and run > 0.5 * float(_lengths(chain).sum())
+        ):
             # The stretch runs all round a closed candidate and ends just past where it
             # began: it is the whole candidate, uncut, not the sliver between its ends.
+            # (A short stretch whose piece is shorter still, where the ring bunches at a
+            # corner, is not: it would bring the whole candidate in a second time.)
             p.u0 = p.u1 = 0.0
             p.segs = chain.copy() if forward else bz.reverse_chain(chain)
         if p.segs is not None:

@@ -102,3 +102,19 @@ def test_a_stub_that_bows_far_from_its_chord_stays_forth_and_back():
     way = np.array([[[12, 6], [14, 6 + bow], [17, 6 + bow], [19, 6]]], float)
     path = _stub_path(way)
     assert _open_stubs(path, width) is path
+
+
+def test_stubs_half_a_stroke_long_are_drawn():
+    # lucide's calendar: the binder rings stick out of the top by half a stroke width (their
+    # round caps); with strokes a twelfth of the icon (43 px at 512) each is under half a
+    # square stroke width of ink, yet plainly part of the drawing.
+    svg = (
+        b'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 24 24" fill="none" stroke="#000" '
+        b'stroke-width="2" stroke-linecap="round" stroke-linejoin="round">'
+        b'<path d="M8 2v3m8-3v3"/><rect width="18" height="18" x="3" y="3" rx="2"/><path d="M3 9h18"/></svg>'
+    )
+    icon = decompose(svg)
+    assert sum(layer.path.stats.get("undrawn_rings", 0) or 0 for layer in icon.layers) >= 2
+    out = render_svg(icon.to_svg().encode(), icon.canvas) >= 0.5
+    want = render_svg(svg, icon.canvas) >= 0.5
+    assert np.count_nonzero(out & want) / np.count_nonzero(out | want) > 0.995  # 0.982 without the rings

@@ -105,10 +105,14 @@ def decompose(source: str | Path | bytes, *, config: PipelineConfig | None = Non
     )
 
 
-UNDRAWN_MIN_AREA = 0.5
+UNDRAWN_MIN_AREA = 0.3
 """Undrawn ink pieces need this many ``w**2`` pixels ..."""
-UNDRAWN_MIN_THICKNESS = 0.5
-"""... and this thickness in stroke widths (anti-aliasing slivers along edges have neither)."""
+UNDRAWN_MIN_THICKNESS = 0.4
+"""... and this thickness in stroke widths (anti-aliasing slivers along edges have neither).
+A tooth of a gear or a calendar's binder ring that sticks out of an outline by half a
+stroke width is a piece of about 0.4 ``w**2``, 0.48 ``w`` thick: with 0.5 and 0.5 lucide's
+cogs and calendars lost them (its 200-icon sample: fidelity 99.73 -> 99.82 %, tabler's
+99.66 -> 99.75 %); the 6 px tuning cases (``cache/tune6``) do not change."""
 
 
 UNDRAWN_REACH = 2.5

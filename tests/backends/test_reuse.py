@@ -216,6 +216,14 @@ LUCIDE = (
 )
 
 
+def lucide_fidelity(icon, svg: str | bytes) -> float:
+    """Ink IoU of the output and the input, both rendered on a 24-unit view box at 512 px."""
+    canvas = make_canvas((0.0, 0.0, 24.0, 24.0), 512)
+    text = svg.encode() if isinstance(svg, str) else svg
+    out, want = (render_svg(x, canvas) >= 0.5 for x in (icon.to_svg().encode(), text))
+    return iou(out, want)
+
+
 @pytest.mark.parametrize(
     "body, centre, radius",
     [
@@ -237,9 +245,7 @@ def test_a_closed_input_curve_met_all_round_comes_back_whole(body, centre, radiu
     assert len(sub) == 4  # the input's four arcs
     pts = bz.evaluate(sub, np.linspace(0.0, 1.0, 9)).reshape(-1, 2)
     np.testing.assert_allclose(np.hypot(pts[:, 0] - centre[0], pts[:, 1] - centre[1]), radius, atol=2e-3)
-    canvas = make_canvas((0.0, 0.0, 24.0, 24.0), 512)
-    out, want = (render_svg(x.encode(), canvas) >= 0.5 for x in (icon.to_svg(), svg))
-    assert iou(out, want) > 0.98
+    assert lucide_fidelity(icon, svg) > 0.98
 
 
 def test_a_zero_length_handle_does_not_throw_the_outline_off_its_curve():
@@ -260,9 +266,7 @@ def test_a_zero_length_handle_does_not_throw_the_outline_off_its_curve():
     assert len(sub) == len(want.curves) == 10
     got = {tuple(np.round(s[0], 6)) for s in sub}
     assert got == {tuple(np.round(s[0], 6)) for s in want.curves}
-    canvas = make_canvas((0.0, 0.0, 24.0, 24.0), 512)
-    out, ref = (render_svg(x.encode(), canvas) >= 0.5 for x in (icon.to_svg(), svg))
-    assert iou(out, ref) > 0.99
+    assert lucide_fidelity(icon, svg) > 0.99
 
 
 def test_a_short_stretch_at_a_corner_is_not_taken_for_the_whole_ring():
@@ -282,9 +286,7 @@ def test_a_short_stretch_at_a_corner_is_not_taken_for_the_whole_ring():
     (sub,) = plane.path.subpaths
     outline = read_curves(svg.encode())[1]
     assert len(sub) <= len(outline.curves)  # each input segment at most once
-    canvas = make_canvas((0.0, 0.0, 24.0, 24.0), 512)
-    out, ref = (render_svg(x.encode(), canvas) >= 0.5 for x in (icon.to_svg(), svg))
-    assert iou(out, ref) > 0.99
+    assert lucide_fidelity(icon, svg) > 0.99
 
 
 def test_open_strokes_of_stroked_input_are_the_input_paths():
@@ -321,9 +323,7 @@ def test_curves_clipped_away_are_not_reused():
     assert len(right) and all(_is_line(s) for s in right)
     ends = np.concatenate([right[:, 0], right[:, 3]])
     assert {(round(x, 6), round(y, 6)) for x, y in ends} >= {(20.0, 10.0), (20.0, 14.0)}
-    canvas = make_canvas((0.0, 0.0, 24.0, 24.0), 512)
-    out, want = (render_svg(x, canvas) >= 0.5 for x in (icon.to_svg().encode(), svg))
-    assert iou(out, want) > 0.95  # the arcs' round caps reach past the clip's straight cuts
+    assert lucide_fidelity(icon, svg) > 0.95  # the arcs' round caps reach past the clip's straight cuts
 
 
 def test_bitmap_input_falls_back_to_the_fit_vectorizer():
@@ -360,9 +360,7 @@ def test_stubs_on_an_outline_are_drawn_by_the_part_they_stick_out_of():
     assert len(icon.layers) == 1
     path = icon.layers[0].path
     assert path.stats["undrawn_rings"] == 4
-    canvas = make_canvas((0.0, 0.0, 24.0, 24.0), 512)
-    out, want = (render_svg(x.encode(), canvas) >= 0.5 for x in (icon.to_svg(), svg))
-    assert iou(out, want) > 0.98  # 0.80 with the teeth left out, 0.93 drawn from skeletons
+    assert lucide_fidelity(icon, svg) > 0.98  # 0.80 with the teeth left out, 0.93 drawn from skeletons
 
 
 def test_diagonal_stubs_are_drawn_from_the_input_stroke_lines():
@@ -376,9 +374,7 @@ def test_diagonal_stubs_are_drawn_from_the_input_stroke_lines():
     icon = decompose(svg.encode(), config=REUSE)
     path = max(icon.layers, key=lambda layer: layer.path.stats.get("undrawn_rings") or 0).path
     assert path.stats["undrawn_rings"] == 12
-    canvas = make_canvas((0.0, 0.0, 24.0, 24.0), 512)
-    out, want = (render_svg(x.encode(), canvas) >= 0.5 for x in (icon.to_svg(), svg))
-    assert iou(out, want) > 0.98
+    assert lucide_fidelity(icon, svg) > 0.98
 
 
 def test_stubs_of_a_bitmap_gear_are_drawn_from_tip_into_the_outline():

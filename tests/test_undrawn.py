@@ -118,3 +118,24 @@ def test_stubs_half_a_stroke_long_are_drawn():
     out = render_svg(icon.to_svg().encode(), icon.canvas) >= 0.5
     want = render_svg(svg, icon.canvas) >= 0.5
     assert np.count_nonzero(out & want) / np.count_nonzero(out | want) > 0.995  # 0.982 without the rings
+
+
+def test_a_bitmap_pixel_sets_the_least_thickness_of_a_piece():
+    import io
+
+    from PIL import Image
+
+    from semlayer.io.read import read_icon
+    from semlayer.pipeline import _source_pixel
+    from semlayer.stages.rasterize import rasterize
+
+    def png(size):
+        img = np.full((size, size), 255, np.uint8)
+        img[size // 4 : size // 2, size // 4 : size // 2] = 0
+        buf = io.BytesIO()
+        Image.fromarray(img).save(buf, format="PNG")
+        return buf.getvalue()
+
+    assert _source_pixel(rasterize(read_icon(SVG.encode()))) == 1.0
+    assert _source_pixel(rasterize(read_icon(png(512)))) == 1.0
+    assert abs(_source_pixel(rasterize(read_icon(png(24)))) - 512 / 24) < 1e-9

@@ -112,7 +112,9 @@ UNDRAWN_MIN_THICKNESS = 0.4
 A tooth of a gear or a calendar's binder ring that sticks out of an outline by half a
 stroke width is a piece of about 0.4 ``w**2``, 0.48 ``w`` thick: with 0.5 and 0.5 lucide's
 cogs and calendars lost them (its 200-icon sample: fidelity 99.73 -> 99.82 %, tabler's
-99.66 -> 99.75 %); the 6 px tuning cases (``cache/tune6``) do not change."""
+99.66 -> 99.75 %); the 6 px tuning cases (``cache/tune6``) do not change. Pieces must also be
+a pixel of an input bitmap thick (:func:`_source_pixel`): lucide as 24 px PNGs, upsampled 21
+times, lost 0.04 points of fidelity to rings drawn along blurred edges without it."""
 
 
 UNDRAWN_REACH = 2.5
@@ -176,6 +178,15 @@ def _piece_rings(drawing, piece, vectorizer, fit):
     return reused if reused is not None else fit.ink_rings(drawing, piece)
 
 
+def _source_pixel(drawing) -> float:
+    """Canvas pixels per pixel of the input bitmap (1 for SVG input)."""
+    image = drawing.source.image
+    if drawing.source.kind != "raster" or image is None or image.ndim < 2 or min(image.shape[:2]) == 0:
+        return 1.0
+    h, w = image.shape[:2]
+    return max(1.0, drawing.canvas.width / w, drawing.canvas.height / h)
+
+
 def _undrawn_ink_layers(drawing, layers: tuple[Layer, ...], vectorizer) -> tuple[Layer, ...]:
     """``layers`` with the pieces of the drawing's ink that rendering them leaves out drawn
     too, as centre-line rings of a part's path (walked forth and back, so they add no fill).
@@ -205,7 +216,8 @@ def _undrawn_ink_layers(drawing, layers: tuple[Layer, ...], vectorizer) -> tuple
     missing = drawing.ink & ~dilate(drawn, 1.0)
     if np.count_nonzero(missing) < UNDRAWN_MIN_AREA * w * w:
         return layers
-    core = erode(missing, UNDRAWN_MIN_THICKNESS * w / 2.0)
+    # A piece thinner than a pixel of the input bitmap is not a feature but its blur.
+    core = erode(missing, max(UNDRAWN_MIN_THICKNESS * w, _source_pixel(drawing)) / 2.0)
     labels, n = ndimage.label(missing, structure=np.ones((3, 3), bool))
     fit = FitVectorizer()
     out = list(layers)

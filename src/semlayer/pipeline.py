@@ -105,17 +105,14 @@ def decompose(source: str | Path | bytes, *, config: PipelineConfig | None = Non
     )
 
 
-UNDRAWN_MIN_AREA = 0.25
+UNDRAWN_MIN_AREA = 0.3
 """Undrawn ink pieces need this many ``w**2`` pixels ..."""
-UNDRAWN_MIN_THICKNESS = 0.3
+UNDRAWN_MIN_THICKNESS = 0.4
 """... and this thickness in stroke widths (anti-aliasing slivers along edges have neither).
 A tooth of a gear or a calendar's binder ring that sticks out of an outline by half a
-stroke width is a piece of about 0.4 ``w**2``, 0.48 ``w`` thick; the round end of a stroke
-that overshoots a corner (a gavel's head, a can's rims) about 0.28 ``w**2``, 0.34 ``w``
-thick. With 0.5 and 0.5 lucide lost them all (200-icon samples, fidelity: lucide 99.73 ->
-99.82 %, tabler 99.66 -> 99.76 %, heroicons 99.00 -> 99.09 %, fluent 98.56 -> 98.65 %;
-0.3 / 0.4 kept the teeth but not the overshoots); the 6 px tuning cases (``cache/tune6``)
-do not change. Pieces must also be
+stroke width is a piece of about 0.4 ``w**2``, 0.48 ``w`` thick: with 0.5 and 0.5 lucide's
+cogs and calendars lost them (its 200-icon sample: fidelity 99.73 -> 99.82 %, tabler's
+99.66 -> 99.75 %); the 6 px tuning cases (``cache/tune6``) do not change. Pieces must also be
 a pixel of an input bitmap thick (:func:`_source_pixel`): lucide as 24 px PNGs, upsampled 21
 times, lost 0.04 points of fidelity to rings drawn along blurred edges without it."""
 

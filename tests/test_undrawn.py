@@ -139,3 +139,18 @@ def test_a_bitmap_pixel_sets_the_least_thickness_of_a_piece():
     assert _source_pixel(rasterize(read_icon(SVG.encode()))) == 1.0
     assert _source_pixel(rasterize(read_icon(png(512)))) == 1.0
     assert abs(_source_pixel(rasterize(read_icon(png(24)))) - 512 / 24) < 1e-9
+
+
+def test_strokes_overshooting_a_corner_keep_their_ends():
+    # lucide's gavel: the head's long sides run past its short ones by a round cap.
+    svg = (
+        b'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 24 24" fill="none" stroke="#000" '
+        b'stroke-width="2" stroke-linecap="round" stroke-linejoin="round">'
+        b'<path d="m14 13l-8.381 8.38a1 1 0 0 1-3.001-3l8.384-8.381M16 16l6-6m-.5.5l-8-8M8 8l6-6'
+        b'M8.5 7.5l8 8"/></svg>'
+    )
+    icon = decompose(svg)
+    assert sum(layer.path.stats.get("undrawn_rings", 0) or 0 for layer in icon.layers) >= 4
+    out = render_svg(icon.to_svg().encode(), icon.canvas) >= 0.5
+    want = render_svg(svg, icon.canvas) >= 0.5
+    assert np.count_nonzero(out & want) / np.count_nonzero(out | want) > 0.995  # 0.964 without the ends

@@ -105,14 +105,18 @@ def decompose(source: str | Path | bytes, *, config: PipelineConfig | None = Non
     )
 
 
-UNDRAWN_MIN_AREA = 0.3
+UNDRAWN_MIN_AREA = 0.25
 """Undrawn ink pieces need this many ``w**2`` pixels ..."""
-UNDRAWN_MIN_THICKNESS = 0.4
+UNDRAWN_MIN_THICKNESS = 0.3
 """... and this thickness in stroke widths (anti-aliasing slivers along edges have neither).
 A tooth of a gear or a calendar's binder ring that sticks out of an outline by half a
-stroke width is a piece of about 0.4 ``w**2``, 0.48 ``w`` thick: with 0.5 and 0.5 lucide's
-cogs and calendars lost them (its 200-icon sample: fidelity 99.73 -> 99.82 %, tabler's
-99.66 -> 99.75 %); the 6 px tuning cases (``cache/tune6``) do not change. Pieces must also be
+stroke width is a piece of about 0.4 ``w**2``, 0.48 ``w`` thick; the round end of a stroke
+that overshoots a corner (a gavel's head, a can's rims) about 0.28 ``w**2``, 0.34 ``w``
+thick. With 0.5 and 0.5 lucide lost them all (its 200-icon sample: fidelity 99.73 ->
+99.82 %, tabler's 99.66 -> 99.75 %, at 0.3 and 0.4, which kept the teeth but not the
+overshoots); the 6 px tuning cases (``cache/tune6``) do not change. Rings for the part
+holding a piece are drawn only where they cover no more paper than ink
+(:data:`UNDRAWN_OVERPAINT`): lower thresholds find pieces of solid glyphs too. Pieces must also be
 a pixel of an input bitmap thick (:func:`_source_pixel`): lucide as 24 px PNGs, upsampled 21
 times, lost 0.04 points of fidelity to rings drawn along blurred edges without it."""
 
@@ -123,7 +127,8 @@ UNDRAWN_CONTACT = 3
 undrawn piece touches it (the piece lies at least a pixel off the drawn area)."""
 UNDRAWN_OVERPAINT = 0.5
 """A piece's rings may paint at most this many ``w * w`` of paper (beyond a pixel of the ink)
-to be drawn by the topmost layer that touches it. Giving pieces to the topmost touching
+to be drawn by the topmost layer that touches it (by the part holding it: no more paper
+than of the piece). Giving pieces to the topmost touching
 layer, on the 200 twemoji cases of ``cache/train6`` (visible mIoU / PQ / amodal fully
 visible, fidelity), PNG input: 91.54 / 85.11 / 97.04, 95.73 % -> 91.77 / 85.36 / 97.32,
 95.73 %; SVG: 92.18 / 85.89 / 97.67 -> 92.26 / 85.99 / 97.76 at 97.28 %. Without this
@@ -220,6 +225,18 @@ def _undrawn_ink_layers(drawing, layers: tuple[Layer, ...], vectorizer) -> tuple
     core = erode(missing, max(UNDRAWN_MIN_THICKNESS * w, _source_pixel(drawing)) / 2.0)
     labels, n = ndimage.label(missing, structure=np.ones((3, 3), bool))
     fit = FitVectorizer()
+    paper = ~dilate(drawing.ink, 1.0)
+
+    def paints_paper(part, rings, piece=None) -> bool:
+        """Rings that, stroked, cover more than :data:`UNDRAWN_OVERPAINT` of paper (with
+        ``piece``: more paper than of the piece's ink, so that they would cost fidelity)."""
+        drawn = replace(probe, layers=(Layer(part=part, order=0, path=rings),)).to_svg().encode()
+        painted = render_svg(drawn, drawing.canvas) >= 0.5
+        over = np.count_nonzero(painted & paper)
+        if piece is not None:
+            return over > np.count_nonzero(painted & piece)
+        return over > UNDRAWN_OVERPAINT * w * w
+
     out = list(layers)
     extra: list[Layer] = []
     next_id = max(layer.part.id for layer in layers) + 1
@@ -238,11 +255,7 @@ def _undrawn_ink_layers(drawing, layers: tuple[Layer, ...], vectorizer) -> tuple
         top = max(touching, key=lambda i: out[i].order) if touching else k
         if top != k and not out[top].path.filled:
             candidate = _piece_rings(drawing, piece, vectorizer, fit)
-            painted = render_svg(
-                replace(probe, layers=(Layer(part=out[top].part, order=0, path=candidate),)).to_svg().encode(),
-                drawing.canvas,
-            ) >= 0.5
-            if np.count_nonzero(painted & ~dilate(drawing.ink, 1.0)) <= UNDRAWN_OVERPAINT * w * w:
+            if not paints_paper(out[top].part, candidate):
                 k, ring = top, candidate
                 overlap[k] = max(overlap[k], 1)
         if overlap[k] > 0:
@@ -255,6 +268,8 @@ def _undrawn_ink_layers(drawing, layers: tuple[Layer, ...], vectorizer) -> tuple
                     continue
             else:
                 ring = _piece_rings(drawing, piece, vectorizer, fit)
+                if paints_paper(owner.part, ring, piece):
+                    continue  # its centre lines, stroked, would cover more paper than ink
             if not owner.path.filled:
                 ring = _open_stubs(ring, w * drawing.canvas.scale)
             stats = dict(owner.path.stats)

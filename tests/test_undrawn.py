@@ -104,20 +104,28 @@ def test_a_stub_that_bows_far_from_its_chord_stays_forth_and_back():
     assert _open_stubs(path, width) is path
 
 
+LUCIDE = (
+    b'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 24 24" fill="none" stroke="#000" '
+    b'stroke-width="2" stroke-linecap="round" stroke-linejoin="round">%s</svg>'
+)
+
+
+def _rings_and_fidelity(svg: bytes) -> tuple[int, float]:
+    """Undrawn-ink rings added to the layers, and the output's ink IoU with the input's."""
+    icon = decompose(svg)
+    rings = sum(layer.path.stats.get("undrawn_rings", 0) or 0 for layer in icon.layers)
+    out = render_svg(icon.to_svg().encode(), icon.canvas) >= 0.5
+    want = render_svg(svg, icon.canvas) >= 0.5
+    return rings, np.count_nonzero(out & want) / np.count_nonzero(out | want)
+
+
 def test_stubs_half_a_stroke_long_are_drawn():
     # lucide's calendar: the binder rings stick out of the top by half a stroke width (their
     # round caps); with strokes a twelfth of the icon (43 px at 512) each is under half a
     # square stroke width of ink, yet plainly part of the drawing.
-    svg = (
-        b'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 24 24" fill="none" stroke="#000" '
-        b'stroke-width="2" stroke-linecap="round" stroke-linejoin="round">'
-        b'<path d="M8 2v3m8-3v3"/><rect width="18" height="18" x="3" y="3" rx="2"/><path d="M3 9h18"/></svg>'
-    )
-    icon = decompose(svg)
-    assert sum(layer.path.stats.get("undrawn_rings", 0) or 0 for layer in icon.layers) >= 2
-    out = render_svg(icon.to_svg().encode(), icon.canvas) >= 0.5
-    want = render_svg(svg, icon.canvas) >= 0.5
-    assert np.count_nonzero(out & want) / np.count_nonzero(out | want) > 0.995  # 0.982 without the rings
+    body = b'<path d="M8 2v3m8-3v3"/><rect width="18" height="18" x="3" y="3" rx="2"/><path d="M3 9h18"/>'
+    rings, fidelity = _rings_and_fidelity(LUCIDE % body)
+    assert rings >= 2 and fidelity > 0.995  # 0.982 without the rings
 
 
 def test_a_bitmap_pixel_sets_the_least_thickness_of_a_piece():
@@ -143,14 +151,6 @@ def test_a_bitmap_pixel_sets_the_least_thickness_of_a_piece():
 
 def test_strokes_overshooting_a_corner_keep_their_ends():
     # lucide's gavel: the head's long sides run past its short ones by a round cap.
-    svg = (
-        b'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 24 24" fill="none" stroke="#000" '
-        b'stroke-width="2" stroke-linecap="round" stroke-linejoin="round">'
-        b'<path d="m14 13l-8.381 8.38a1 1 0 0 1-3.001-3l8.384-8.381M16 16l6-6m-.5.5l-8-8M8 8l6-6'
-        b'M8.5 7.5l8 8"/></svg>'
-    )
-    icon = decompose(svg)
-    assert sum(layer.path.stats.get("undrawn_rings", 0) or 0 for layer in icon.layers) >= 4
-    out = render_svg(icon.to_svg().encode(), icon.canvas) >= 0.5
-    want = render_svg(svg, icon.canvas) >= 0.5
-    assert np.count_nonzero(out & want) / np.count_nonzero(out | want) > 0.995  # 0.964 without the ends
+    body = b'<path d="m14 13l-8.381 8.38a1 1 0 0 1-3.001-3l8.384-8.381M16 16l6-6m-.5.5l-8-8M8 8l6-6M8.5 7.5l8 8"/>'
+    rings, fidelity = _rings_and_fidelity(LUCIDE % body)
+    assert rings >= 4 and fidelity > 0.995  # 0.964 without the ends

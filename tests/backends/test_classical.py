@@ -386,3 +386,25 @@ def test_straight_ends_meet_at_a_near_corner_but_bridge_smoothly_when_it_lies_fa
     assert pts[:, 0].max() < 160 + 0.6 * 331
     assert np.allclose(pts[0], e.pos) and np.allclose(pts[-1], f.pos)
     assert np.isfinite(bend)
+
+
+def test_good_continuation_votes_shape_the_completion_but_are_no_order_evidence(monkeypatch, circle_behind_square):
+    """The hiding votes feed the provisional rank only; ``hiding_in_order`` passes them on."""
+    drawing, _, _ = circle_behind_square
+    parts = ClassicalSegmenter().segment(drawing)
+    plain = {a.id: dict(a.above) for a in ClassicalCompleter().complete(drawing, parts)}
+    marker = 100.0
+
+    def loud(self, contours, votes, w):
+        votes[0, 1] += marker  # an outsized "part 0 above part 1"
+
+    monkeypatch.setattr(ClassicalCompleter, "_hiding_votes", loud)
+    default = {a.id: dict(a.above) for a in ClassicalCompleter().complete(drawing, parts)}
+    passed = {a.id: dict(a.above) for a in ClassicalCompleter(hiding_in_order=True).complete(drawing, parts)}
+    net_plain = plain[0].get(1, 0.0) - plain[1].get(0, 0.0)
+    net_default = default[0].get(1, 0.0) - default[1].get(0, 0.0)
+    net_passed = passed[0].get(1, 0.0) - passed[1].get(0, 0.0)
+    assert net_passed > marker / 2  # the evidence carries the marker vote ...
+    assert abs(net_default) < marker / 2  # ... only when asked to
+    # Without it the evidence is the junction and enclosure votes, whatever the hiding votes.
+    assert default == plain

@@ -111,6 +111,15 @@ class ClassicalCompleter:
     ellipse_max_growth: float = 3.0
     """The ellipse prior may at most multiply the visible area by this."""
     use_corners: bool = True
+    hiding_in_order: bool = False
+    """Also pass the good-continuation votes (:meth:`_hiding_votes`) on to the order stage
+    as depth evidence. They pick which spans of an outline are hidden well (without them,
+    ``cache/train6`` visible mIoU / PQ fall from 93.07 / 88.90 to 92.31 / 88.21), but as
+    evidence of the final order they are a coin toss: on the 3,160 overlapping pairs of
+    ``cache/train6`` they point the right way for 751 and the wrong way for 721 (junction
+    votes: 1,098 against 247). So by default they shape the provisional rank only. SVG input,
+    order on/off: ``cache/train6`` 85.30 -> 86.84, ``cache/tune6`` 91.86 -> 91.90 (PNG 91.30
+    -> 91.89), ``cache/tune2`` 79.38 -> 80.61; the other figures within 0.1."""
 
     def complete(self, drawing: Drawing, parts: Sequence[VisiblePart]) -> list[AmodalPart]:
         w = float(drawing.stroke_width)
@@ -138,7 +147,10 @@ class ClassicalCompleter:
             self._region_votes(c, votes)
             transitions.extend(self._transitions(c, w))
         self._junction_votes(transitions, votes, w)
+        evidence = votes.copy()
         self._hiding_votes(contours, votes, w)
+        if self.hiding_in_order:
+            evidence = votes
         rank = self._provisional_rank(parts, votes)
 
         # 3. Visible spans, hidden spans and their ends.
@@ -200,7 +212,8 @@ class ClassicalCompleter:
                         fragments=(p.id,), method="visible",
                     )
                 )
-        # The junction votes travel with the parts as depth evidence for the order stage.
+        # The junction and enclosure votes travel with the parts as depth evidence for the
+        # order stage (the good-continuation votes too with ``hiding_in_order``).
         index = {p.id: i for i, p in enumerate(parts)}
         result = []
         for a in out:
@@ -209,7 +222,7 @@ class ClassicalCompleter:
             for j in range(n):
                 if j in rows:
                     continue
-                net = float(votes[rows, j].sum() - votes[j, rows].sum())
+                net = float(evidence[rows, j].sum() - evidence[j, rows].sum())
                 if net > 0:
                     above[parts[j].id] = net
             result.append(replace(a, above=above))

@@ -87,8 +87,17 @@ class ClassicalCompleter:
     this angle of the line to the other end (Kellman and Shipley's relatability)."""
     ellipse_tolerance: float = 0.04
     """Ellipse prior: max distance of visible outline points, as a share of ``w`` (plus 0.7 px)."""
-    hiding_scale: float = 8.0
-    """Bridge-cost difference that counts as one vote in the good-continuation cue."""
+    hiding_scale: float = 6.0
+    """Bridge-cost difference that counts as one vote in the good-continuation cue (votes
+    are capped at 1.5). Once these votes no longer reached the order's evidence
+    (``hiding_in_order``), 8 -> 6 raised, SVG input, visible mIoU / PQ / amodal fully
+    visible / partly hidden / order: ``cache/train6`` 93.07 / 88.88 / 97.50 / 79.30 / 86.84
+    -> 93.09 / 88.92 / 97.50 / 79.31 / 86.96, ``cache/tune6`` 94.81 / 89.99 / 98.29 / 80.38 /
+    91.90 -> 94.99 / 90.17 / 98.39 / 80.43 / 92.05 (PNG 94.67 / 90.14 / 97.52 / 80.25 / 91.89
+    -> 94.86 / 90.33 / 97.63 / 80.30 / 92.14), ``cache/tune2`` 91.62 / 86.85 / 97.07 / 76.88
+    / 80.61 -> 91.73 / 86.95 / 97.07 / 76.79 / 81.19. 4 did better on tune6 and tune2 but
+    cost ``cache/train6`` 0.17 of partly hidden mIoU; 2 lost fully visible mIoU on tune6
+    (97.81)."""
     hull: bool = False
     """Also grow each bridged part to the convex hull of its visible outline, where upper
     parts can hide it (the outline is then traced from the shape mask)."""

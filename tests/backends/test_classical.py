@@ -408,3 +408,20 @@ def test_good_continuation_votes_shape_the_completion_but_are_no_order_evidence(
     assert abs(net_default) < marker / 2  # ... only when asked to
     # Without it the evidence is the junction and enclosure votes, whatever the hiding votes.
     assert default == plain
+
+
+def test_cue_votes_are_the_votes_complete_ranks_by(circle_behind_square):
+    """Per cue: the circle's outline ends at the square's stroke, so the junction votes put the
+    square above; the enclosure and junction votes are the depth evidence ``complete`` hands on."""
+    drawing, circle, square = circle_behind_square
+    parts = ClassicalSegmenter().segment(drawing)
+    cues = ClassicalCompleter().cue_votes(drawing, parts)
+    assert set(cues) == {"enclosure", "junction", "continuation"}
+    c = max(range(len(parts)), key=lambda k: iou(parts[k].mask, painted_mask(circle)))
+    s = 1 - c
+    junction = cues["junction"]
+    assert junction[s, c] > junction[c, s]
+    evidence = cues["enclosure"] + cues["junction"]
+    completed = {a.id: a for a in ClassicalCompleter().complete(drawing, parts)}
+    net = evidence[s, c] - evidence[c, s]
+    assert completed[parts[s].id].above.get(parts[c].id, 0.0) == pytest.approx(net)

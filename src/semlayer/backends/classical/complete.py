@@ -238,6 +238,32 @@ class ClassicalCompleter:
         result.sort(key=lambda a: a.id)
         return result
 
+    def cue_votes(self, drawing: Drawing, parts: Sequence[VisiblePart]) -> dict[str, np.ndarray]:
+        """The depth votes of step 2, one ``(n, n)`` matrix per cue (``[i, j]``: part i above
+        part j): ``enclosure``, ``junction`` and ``continuation`` (the good-continuation votes,
+        which shape the provisional rank only unless ``hiding_in_order``). Their sum is what
+        :meth:`complete` ranks by; for audits (``benchmarks/order_cues.py``)."""
+        w = float(drawing.stroke_width)
+        n = len(parts)
+        part_map = np.full(drawing.shape, -1, dtype=np.int64)
+        for i, p in enumerate(parts):
+            part_map[p.mask] = i
+        white = ~drawing.ink
+        contours = {}
+        for i, p in enumerate(parts):
+            if p.kind == "closed":
+                c = self._contour(i, p.face if p.face is not None else (p.mask & white), part_map, drawing.coverage, white, w)
+                if c is not None:
+                    contours[i] = c
+        out = {name: np.zeros((n, n)) for name in ("enclosure", "junction", "continuation")}
+        transitions = []
+        for c in contours.values():
+            self._region_votes(c, out["enclosure"])
+            transitions.extend(self._transitions(c, w))
+        self._junction_votes(transitions, out["junction"], w)
+        self._hiding_votes(contours, out["continuation"], w)
+        return out
+
     # -- 1 ---------------------------------------------------------------------------
     def _contour(
         self, i: int, face: np.ndarray, part_map: np.ndarray, coverage: np.ndarray, white: np.ndarray, w: float

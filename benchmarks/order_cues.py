@@ -1,0 +1,108 @@
+"""How often each depth cue of the classical completer points the right way.
+
+Run: ``python benchmarks/order_cues.py CASES_DIR [--input svg|png] [--jobs 2] [--limit N]``.
+
+For every case the default pipeline runs on ``input.svg`` (or ``input.png``); its parts are
+matched to the ground truth as the benchmark does (:func:`semlayer.metrics.match_parts` on
+visible masks). For each pair of matched parts whose true amodal masks overlap
+(:func:`semlayer.metrics.overlapping_pairs`), each cue of
+:meth:`semlayer.backends.classical.complete.ClassicalCompleter.cue_votes` (``enclosure``,
+``junction``, ``continuation``) is summed over the two parts' fragments: a net vote for the
+truly upper part is right, against it wrong. Printed per cue: pairs it votes on, right,
+wrong, share right; then the final order's share right over all pairs, over the pairs no
+order-evidence cue (enclosure, junction) votes on, and over those where it votes wrong.
+Tuning data only: never choose anything on the evaluation sets with it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+CUES = ("enclosure", "junction", "continuation")
+
+
+def _pairs(task: tuple[str, str]) -> list[dict]:
+    folder, kind = task
+    from semlayer.backends.classical.complete import ClassicalCompleter
+    from semlayer.backends.classical.segment import ClassicalSegmenter
+    from semlayer.config import PipelineConfig
+    from semlayer.data.cases import load_case
+    from semlayer.data.contract import amodal_masks, read_layered_svg
+    from semlayer.io.read import read_icon
+    from semlayer.metrics import match_parts, overlapping_pairs, visible_from_amodal
+    from semlayer.pipeline import decompose
+    from semlayer.stages.rasterize import rasterize
+
+    config = PipelineConfig()
+    source = Path(folder) / f"input.{kind}"
+    case = load_case(folder, size=512)
+    drawing = rasterize(read_icon(source, config=config.raster), config=config.raster)
+    parts = ClassicalSegmenter().segment(drawing)
+    cues = ClassicalCompleter().cue_votes(drawing, parts)
+    icon = decompose(source, config=config)
+    pred = amodal_masks(read_layered_svg(icon.to_svg()), 512)
+    truth = case.gt_amodal
+    matches = match_parts(visible_from_amodal(pred), visible_from_amodal(truth))
+    rows = []
+    for a, b in overlapping_pairs(truth, among=matches.keys()):
+        lo, hi = min(a, b), max(a, b)  # ground truth: lo is painted below hi
+        p_lo, p_hi = matches[lo], matches[hi]
+        f_lo = icon.layers[p_lo].part.fragments
+        f_hi = icon.layers[p_hi].part.fragments
+        net = {
+            name: float(sum(m[x, y] - m[y, x] for x in f_hi for y in f_lo if x < len(m) and y < len(m)))
+            for name, m in cues.items()
+        }
+        rows.append({"case": Path(folder).name, "ok": p_lo < p_hi, **net})
+    return rows
+
+
+def summarize(rows: list[dict]) -> dict:
+    """Per cue ``votes`` / ``right`` / ``wrong`` / ``share_right``; final order shares."""
+    out: dict = {"pairs": len(rows)}
+    eps = 1e-6
+    for name in CUES:
+        right = sum(r[name] > eps for r in rows)
+        wrong = sum(r[name] < -eps for r in rows)
+        out[name] = {"votes": right + wrong, "right": right, "wrong": wrong,
+                     "share_right": right / (right + wrong) if right + wrong else None}
+
+    def share(sel: list[dict]) -> float | None:
+        return sum(r["ok"] for r in sel) / len(sel) if sel else None
+
+    evidence = [r["enclosure"] + r["junction"] for r in rows]
+    out["order_right"] = share(rows)
+    silent = [r for r, e in zip(rows, evidence) if abs(e) <= eps]
+    against = [r for r, e in zip(rows, evidence) if e < -eps]
+    out["order_right_no_evidence"] = {"pairs": len(silent), "share": share(silent)}
+    out["order_right_evidence_wrong"] = {"pairs": len(against), "share": share(against)}
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("folder")
+    ap.add_argument("--input", choices=("svg", "png"), default="svg")
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--limit", type=int, default=0)
+    args = ap.parse_args(argv)
+    cases = sorted(str(p) for p in Path(args.folder).iterdir() if (p / "gt.svg").exists())
+    if args.limit:
+        cases = cases[: args.limit]
+    tasks = [(c, args.input) for c in cases]
+    if args.jobs > 1:
+        with ProcessPoolExecutor(args.jobs) as ex:
+            results = list(ex.map(_pairs, tasks, chunksize=1))
+    else:
+        results = [_pairs(t) for t in tasks]
+    rows = [r for rr in results for r in rr]
+    print(json.dumps(summarize(rows), indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

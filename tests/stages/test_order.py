@@ -12,6 +12,7 @@ from semlayer.stages.order import (
     build_problem,
     objective_value,
     order_layers,
+    pair_cues,
     solve,
 )
 from semlayer.types import AmodalPart
@@ -103,6 +104,41 @@ def test_depth_evidence_decides_when_masks_do_not():
     assert order_layers(parts, stroke_width=2.0).order == (1, 0)
     no_evidence = order_layers(parts, config=OrderConfig(evidence_weight=0.0), stroke_width=2.0)
     assert no_evidence.order == (0, 1)  # tie-break: equal areas keep the id order
+
+
+def frame(y0, y1, x0, x1, width=2, shape=(60, 60)):
+    m = box(y0, y1, x0, x1, shape)
+    m[y0 + width:y1 - width, x0 + width:x1 - width] = False
+    return m
+
+
+def test_pair_cues_of_a_detail_inside_a_frame():
+    outer = frame(0, 60, 0, 60)
+    inner = box(20, 40, 20, 40)
+    grown = inner | box(20, 40, 40, 50)  # completion added a third of its shape
+    parts = [AmodalPart(0, outer, outer, fragments=(0,)), AmodalPart(1, inner, grown, fragments=(1,))]
+    cues = pair_cues(parts)
+    assert cues["inside"].tolist() == [[0.0, -1.0], [1.0, 0.0]]
+    assert cues["completed"][1, 0] == pytest.approx(200 / 600)
+    assert cues["completed"][0, 1] == pytest.approx(-200 / 600)
+    same = pair_cues([AmodalPart(0, inner, inner), AmodalPart(1, inner, inner)])
+    assert not same["inside"].any()  # equal boxes: neither lies inside the other
+
+
+def test_a_detail_inside_a_larger_parts_box_goes_above_it():
+    # A thin U (smaller area, open at the top, so its filled region does not hold the
+    # square) around a solid square (larger area) that no coverage term relates: the
+    # tie-break alone would put the smaller U on top.
+    outer = frame(0, 60, 0, 60)
+    outer[:2, 2:58] = False
+    inner = box(15, 45, 15, 45)
+    assert outer.sum() < inner.sum()
+    parts = [AmodalPart(0, outer, outer, fragments=(0,)), AmodalPart(1, inner, inner, fragments=(1,))]
+    assert order_layers(parts, stroke_width=2.0).order == (0, 1)
+    plain = OrderConfig(inside_weight=0.0, completed_weight=0.0)
+    assert order_layers(parts, config=plain, stroke_width=2.0).order == (1, 0)
+    paper = OrderConfig(objective="paper")
+    assert order_layers(parts, config=paper, stroke_width=2.0).order == (1, 0)
 
 
 def test_invalid_arguments_raise():

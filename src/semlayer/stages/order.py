@@ -162,6 +162,39 @@ def depth_evidence(parts: Sequence[AmodalPart]) -> np.ndarray:
     return out
 
 
+def pair_cues(parts: Sequence[AmodalPart]) -> dict[str, np.ndarray]:
+    """Antisymmetric ``(n, n)`` cues that part i lies above part j, from the parts' shapes:
+
+    - ``inside``: 1 when the bounding box of i's complete shape lies inside j's (and not
+      the reverse), -1 the other way round. A detail drawn within a larger part's extent
+      is drawn over it; on ``cache/train6`` (3,159 overlapping true pairs) this points the
+      right way for 94 % of the 1,468 pairs it speaks for, and for 95 % of the 342 of them
+      that no junction or enclosure vote speaks for.
+    - ``completed``: the share of i's complete shape that completion added, less j's.
+    """
+    n = len(parts)
+    boxes = []
+    for p in parts:
+        rows = np.flatnonzero(p.amodal.any(axis=1))
+        cols = np.flatnonzero(p.amodal.any(axis=0))
+        boxes.append((rows[0], rows[-1], cols[0], cols[-1]) if rows.size else None)
+    inside = np.zeros((n, n))
+    for i, a in enumerate(boxes):
+        for j, b in enumerate(boxes):
+            if i != j and a is not None and b is not None and a != b:
+                if a[0] >= b[0] and a[1] <= b[1] and a[2] >= b[2] and a[3] <= b[3]:
+                    inside[i, j], inside[j, i] = 1.0, -1.0
+    added = np.array([
+        (p.amodal_area - int((p.visible & p.amodal).sum())) / p.amodal_area if p.amodal_area else 0.0
+        for p in parts
+    ])
+    return {"inside": inside, "completed": added[:, None] - added[None, :]}
+
+
+def _net(m: np.ndarray) -> np.ndarray:
+    return m - m.T
+
+
 def visible_cores(visible: Sequence[np.ndarray], stroke_width: float) -> list[np.ndarray]:
     """Visible masks without the band of half a stroke width (plus a pixel) at their edge.
 
@@ -351,14 +384,34 @@ def order_layers(
     """
     config = config or OrderConfig()
     visible = [p.visible for p in parts]
-    evidence = depth_evidence(parts)
     # The paper's form is kept as written: coverage terms only. The weighted form adds the
     # completion backend's depth evidence (T-junctions): a completion that stops right at
     # an occluder's edge leaves no hidden area to reward, and the order would then rest on
-    # the tie-break alone.
-    if config.objective == "weighted" and evidence.any() and config.evidence_weight > 0:
-        scale = config.evidence_weight * (stroke_width or 1.0) ** 2
-        prior = scale * evidence if prior is None else prior + scale * evidence
+    # the tie-break alone. It adds the shape cues of :func:`pair_cues` too. The three
+    # weights were chosen together on ``cache/train6`` (the order of overlapping true pairs
+    # with the ILP solved for each setting) and checked on ``cache/tune6`` and
+    # ``cache/tune2``, SVG input:
+    #
+    #   evidence / inside / completed   train6   tune6   tune2
+    #   10   / 0 / 0    (before)         86.74   90.59   81.93
+    #   2.5  / 0 / 0                     86.99   90.94   82.61
+    #   2.5  / 4 / 0                     87.31   91.46   83.64
+    #   2.5  / 0 / 0.25                  87.15   90.77   84.32
+    #   10   / 4 / 0.25                  87.27   91.46   84.55
+    #   2.5  / 4 / 0.25 (default)        87.84   91.99   85.68
+    #
+    # (shares of pairs, parts matched on their visible masks before vectorizing, so they
+    # differ a little from the benchmark's). The T-junction votes are worth less than they
+    # were given once the bounding-box cue speaks for enclosed details.
+    if config.objective == "weighted":
+        scale = (stroke_width or 1.0) ** 2
+        score = config.evidence_weight * _net(depth_evidence(parts))
+        if config.inside_weight or config.completed_weight:
+            cues = pair_cues(parts)
+            score = score + config.inside_weight * cues["inside"] + config.completed_weight * cues["completed"]
+        if np.any(score > 0):
+            extra = scale * np.maximum(score, 0.0)
+            prior = extra if prior is None else prior + extra
     problem = build_problem(
         visible,
         [p.amodal for p in parts],

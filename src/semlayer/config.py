@@ -50,18 +50,18 @@ class OrderConfig:
     """``milp``: scipy's HiGHS; ``dp``: exact dynamic programme over subsets (same optimum,
     no scipy.optimize import); ``auto``: dp up to ``dp_max_parts`` parts, else milp."""
     dp_max_parts: int = 14
-    evidence_weight: float = 2.5
-    """Reward, in units of ``stroke_width ** 2`` pixels, per unit of the completion
-    backend's depth evidence (:attr:`semlayer.types.AmodalPart.above`), in the weighted
-    objective only; 0 ignores it."""
-    inside_weight: float = 4.0
-    """Reward, in units of ``stroke_width ** 2`` pixels, for putting a part whose complete
-    shape's bounding box lies inside another's above that one (weighted objective only;
-    see :func:`semlayer.stages.order.pair_cues`)."""
-    completed_weight: float = 0.25
-    """Reward, in units of ``stroke_width ** 2`` pixels, per unit of difference in the share
-    of a part's complete shape that completion added, for putting the more completed part
-    above (weighted objective only; a tie-break for pairs nothing else decides)."""
+    evidence_weight: float = 90.0
+    """Reward, in pixels of the raster, per unit of the completion backend's depth evidence
+    (:attr:`semlayer.types.AmodalPart.above`), in the weighted objective only; 0 ignores
+    it."""
+    inside_weight: float = 144.0
+    """Reward, in pixels of the raster, for putting a part whose complete shape's bounding
+    box lies inside another's above that one (weighted objective only; see
+    :func:`semlayer.stages.order.pair_cues`)."""
+    completed_weight: float = 9.0
+    """Reward, in pixels of the raster, per unit of difference in the share of a part's
+    complete shape that completion added, for putting the more completed part above
+    (weighted objective only; a tie-break for pairs nothing else decides)."""
     min_overlap: int = 8
     """Overlaps of at most this many pixels count as none in the ``paper`` objective's 0/1
     indicators (anti-aliasing makes touching parts overlap by a few pixels)."""

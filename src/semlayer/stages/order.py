@@ -388,29 +388,30 @@ def order_layers(
     # completion backend's depth evidence (T-junctions): a completion that stops right at
     # an occluder's edge leaves no hidden area to reward, and the order would then rest on
     # the tie-break alone. It adds the shape cues of :func:`pair_cues` too. The three
-    # weights were chosen together on ``cache/train6`` (the order of overlapping true pairs
-    # with the ILP solved for each setting) and checked on ``cache/tune6`` and
-    # ``cache/tune2``, SVG input:
+    # weights (pixels of the raster) were chosen together on ``cache/train6`` (the order of
+    # overlapping true pairs with the ILP solved for each setting) and checked on
+    # ``cache/tune6``, ``cache/tune2`` and the 14 px half of ``cache/tune``, SVG input:
     #
-    #   evidence / inside / completed   train6   tune6   tune2
-    #   10   / 0 / 0    (before)         86.74   90.59   81.93
-    #   2.5  / 0 / 0                     86.99   90.94   82.61
-    #   2.5  / 4 / 0                     87.31   91.46   83.64
-    #   2.5  / 0 / 0.25                  87.15   90.77   84.32
-    #   10   / 4 / 0.25                  87.27   91.46   84.55
-    #   2.5  / 4 / 0.25 (default)        87.84   91.99   85.68
+    #   evidence / inside / completed    train6   tune6   tune2   tune 14 px
+    #   360 / 0 / 0  (before, 10 sw^2)    86.74   90.59   81.93   85.03
+    #   90 / 0 / 0                        86.99   90.94   82.61   85.03
+    #   90 / 144 / 0                      87.31   91.46   83.64   85.92
+    #   90 / 0 / 9                        87.15   90.77   84.32   84.85
+    #   90 / 144 / 9  (default)           87.84   91.99   85.68   85.74
     #
     # (shares of pairs, parts matched on their visible masks before vectorizing, so they
-    # differ a little from the benchmark's). The T-junction votes are worth less than they
-    # were given once the bounding-box cue speaks for enclosed details.
+    # differ a little from the benchmark's). The weights were first scaled by the stroke
+    # width squared, as the evidence weight had been; at 14 px that gave 84.31, too much
+    # weight against the coverage terms, which count area, not stroke width. Once the
+    # bounding-box cue speaks for details drawn within a part, the T-junction votes are
+    # worth less than they were given.
     if config.objective == "weighted":
-        scale = (stroke_width or 1.0) ** 2
         score = config.evidence_weight * _net(depth_evidence(parts))
         if config.inside_weight or config.completed_weight:
             cues = pair_cues(parts)
             score = score + config.inside_weight * cues["inside"] + config.completed_weight * cues["completed"]
         if np.any(score > 0):
-            extra = scale * np.maximum(score, 0.0)
+            extra = np.maximum(score, 0.0)
             prior = extra if prior is None else prior + extra
     problem = build_problem(
         visible,

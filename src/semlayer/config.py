@@ -62,6 +62,10 @@ class OrderConfig:
     """Reward, in pixels of the raster, per unit of difference in the share of a part's
     complete shape that completion added, for putting the more completed part above
     (weighted objective only; a tie-break for pairs nothing else decides)."""
+    hull_weight: float = 72.0
+    """Reward, in pixels of the raster, per unit of difference in the share of a part's
+    visible region that lies inside the other part's convex hull, for putting the part
+    that lies in the other's hull above (weighted objective only)."""
     min_overlap: int = 8
     """Overlaps of at most this many pixels count as none in the ``paper`` objective's 0/1
     indicators (anti-aliasing makes touching parts overlap by a few pixels)."""

@@ -121,6 +121,8 @@ def test_pair_cues_of_a_detail_inside_a_frame():
     assert cues["inside"].tolist() == [[0.0, -1.0], [1.0, 0.0]]
     assert cues["completed"][1, 0] == pytest.approx(200 / 600)
     assert cues["completed"][0, 1] == pytest.approx(-200 / 600)
+    assert cues["hull"][1, 0] == pytest.approx(1.0)  # the square lies in the frame's hull
+    assert cues["hull"][0, 1] == pytest.approx(-1.0)
     same = pair_cues([AmodalPart(0, inner, inner), AmodalPart(1, inner, inner)])
     assert not same["inside"].any()  # equal boxes: neither lies inside the other
 
@@ -135,10 +137,42 @@ def test_a_detail_inside_a_larger_parts_box_goes_above_it():
     assert outer.sum() < inner.sum()
     parts = [AmodalPart(0, outer, outer, fragments=(0,)), AmodalPart(1, inner, inner, fragments=(1,))]
     assert order_layers(parts, stroke_width=2.0).order == (0, 1)
-    plain = OrderConfig(inside_weight=0.0, completed_weight=0.0)
+    plain = OrderConfig(inside_weight=0.0, completed_weight=0.0, hull_weight=0.0)
     assert order_layers(parts, config=plain, stroke_width=2.0).order == (1, 0)
     paper = OrderConfig(objective="paper")
     assert order_layers(parts, config=paper, stroke_width=2.0).order == (1, 0)
+
+
+def test_a_part_in_anothers_hollow_goes_above_it():
+    # A crescent-like C and a disc in its mouth, boxes not nested (the disc sticks out):
+    # only the hull cue relates them; the tie-break alone would put the smaller C above.
+    c_shape = box(10, 50, 10, 30)
+    c_shape[20:40, 16:30] = False
+    disc = box(20, 40, 18, 45)
+    assert c_shape.sum() < disc.sum()
+    parts = [AmodalPart(0, c_shape, c_shape, fragments=(0,)), AmodalPart(1, disc, disc, fragments=(1,))]
+    cues = pair_cues(parts)
+    assert not cues["inside"].any()
+    assert cues["hull"][1, 0] > 0.3
+    assert order_layers(parts, stroke_width=2.0).order == (0, 1)
+    no_hull = OrderConfig(hull_weight=0.0, completed_weight=0.0)
+    assert order_layers(parts, config=no_hull, stroke_width=2.0).order == (1, 0)
+
+
+def test_hull_mask_matches_the_exact_convex_hull():
+    from skimage.morphology import convex_hull_image
+
+    from semlayer.stages.order import _box, _hull_mask
+
+    m = np.zeros((120, 160), bool)
+    m[10:90, 20:140] = True
+    m[30:90, 40:120] = False  # a U
+    m[100:102, 5:150] = True  # and a thin bar below it
+    b = _box(m)
+    exact = convex_hull_image(m)[b[0]:b[1] + 1, b[2]:b[3] + 1]
+    hull = _hull_mask(m, b)
+    assert (hull & m[b[0]:b[1] + 1, b[2]:b[3] + 1]).sum() == m.sum()
+    assert (hull ^ exact).sum() < 0.01 * exact.sum()
 
 
 def test_invalid_arguments_raise():

@@ -171,13 +171,13 @@ def pair_cues(parts: Sequence[AmodalPart]) -> dict[str, np.ndarray]:
       right way for 94 % of the 1,468 pairs it speaks for, and for 95 % of the 342 of them
       that no junction or enclosure vote speaks for.
     - ``completed``: the share of i's complete shape that completion added, less j's.
+    - ``hull``: the share of i's visible region inside the convex hull of j's, less the
+      share of j's inside i's: a part sitting in another's hollow is drawn over it. On
+      train6 its sign is right for 76 % of the 2,652 pairs where it is not 0, and for 89 %
+      of the 1,935 where it is above 0.1 either way.
     """
     n = len(parts)
-    boxes = []
-    for p in parts:
-        rows = np.flatnonzero(p.amodal.any(axis=1))
-        cols = np.flatnonzero(p.amodal.any(axis=0))
-        boxes.append((rows[0], rows[-1], cols[0], cols[-1]) if rows.size else None)
+    boxes = [_box(p.amodal) for p in parts]
     inside = np.zeros((n, n))
     for i, a in enumerate(boxes):
         for j, b in enumerate(boxes):
@@ -188,7 +188,68 @@ def pair_cues(parts: Sequence[AmodalPart]) -> dict[str, np.ndarray]:
         (p.amodal_area - int((p.visible & p.amodal).sum())) / p.amodal_area if p.amodal_area else 0.0
         for p in parts
     ])
-    return {"inside": inside, "completed": added[:, None] - added[None, :]}
+    hull = np.zeros((n, n))
+    vboxes = [_box(p.visible) for p in parts]
+    hulls: dict[int, np.ndarray] = {}
+
+    def share_in_hull(k: int, m: int) -> float:
+        """Share of part k's visible region inside the convex hull of part m's."""
+        if m not in hulls:
+            hulls[m] = _hull_mask(parts[m].visible, vboxes[m])
+        y0, y1, x0, x1 = vboxes[m]
+        inside_ = parts[k].visible[y0:y1 + 1, x0:x1 + 1] & hulls[m]
+        return float(inside_.sum()) / max(parts[k].visible_area, 1)
+
+    for i in range(n):
+        for j in range(i + 1, n):
+            a, b = vboxes[i], vboxes[j]
+            if a is None or b is None or a[0] > b[1] or b[0] > a[1] or a[2] > b[3] or b[2] > a[3]:
+                continue  # disjoint boxes: neither lies in the other's hull
+            hull[i, j] = share_in_hull(i, j) - share_in_hull(j, i)
+            hull[j, i] = -hull[i, j]
+    return {"inside": inside, "completed": added[:, None] - added[None, :], "hull": hull}
+
+
+def _box(mask: np.ndarray) -> tuple[int, int, int, int] | None:
+    rows = np.flatnonzero(mask.any(axis=1))
+    if not rows.size:
+        return None
+    cols = np.flatnonzero(mask.any(axis=0))
+    return int(rows[0]), int(rows[-1]), int(cols[0]), int(cols[-1])
+
+
+def _hull_mask(mask: np.ndarray, box: tuple[int, int, int, int]) -> np.ndarray:
+    """The convex hull of ``mask``'s pixel squares, cropped to ``box`` (``_box(mask)``):
+    the pixels whose centres it holds."""
+    y0, y1, x0, x1 = box
+    crop = mask[y0:y1 + 1, x0:x1 + 1]
+    rows = np.flatnonzero(crop.any(axis=1))
+    left = crop[rows].argmax(axis=1)
+    right = crop.shape[1] - crop[rows, ::-1].argmax(axis=1)
+    xs = np.concatenate([left, right, left, right]).astype(np.float64)
+    ys = np.concatenate([rows, rows, rows + 1, rows + 1]).astype(np.float64)
+    # The support points in 64 directions, in the order of the directions, are a convex
+    # ring inside the hull and within R (1 - cos(pi / 64)) of it (0.24 px for R = 200).
+    pts = np.stack([xs, ys], axis=1)
+    ang = np.linspace(0.0, 2.0 * np.pi, 64, endpoint=False)
+    support = (pts @ np.stack([np.cos(ang), np.sin(ang)])).argmax(axis=0)
+    support = support[np.r_[True, support[1:] != support[:-1]]]
+    if len(support) > 1 and support[0] == support[-1]:
+        support = support[:-1]
+    ring = pts[support]
+    if len(ring) < 3:
+        return crop.copy()
+    # A convex ring meets each row's centre line in one span: its edges' crossings there.
+    a, b = ring, np.roll(ring, -1, axis=0)
+    yc = np.arange(crop.shape[0])[:, None] + 0.5
+    lo, hi = np.minimum(a[:, 1], b[:, 1]), np.maximum(a[:, 1], b[:, 1])
+    crosses = (yc >= lo) & (yc <= hi) & (hi > lo)
+    t = (yc - a[:, 1]) / np.where(hi > lo, b[:, 1] - a[:, 1], 1.0)
+    x = a[:, 0] + t * (b[:, 0] - a[:, 0])
+    left = np.where(crosses, x, np.inf).min(axis=1, keepdims=True)
+    right = np.where(crosses, x, -np.inf).max(axis=1, keepdims=True)
+    xc = np.arange(crop.shape[1])[None, :] + 0.5
+    return ((xc >= left) & (xc <= right)) | crop
 
 
 def _net(m: np.ndarray) -> np.ndarray:
@@ -387,29 +448,37 @@ def order_layers(
     # The paper's form is kept as written: coverage terms only. The weighted form adds the
     # completion backend's depth evidence (T-junctions): a completion that stops right at
     # an occluder's edge leaves no hidden area to reward, and the order would then rest on
-    # the tie-break alone. It adds the shape cues of :func:`pair_cues` too. The three
-    # weights (pixels of the raster) were chosen together on ``cache/train6`` (the order of
-    # overlapping true pairs with the ILP solved for each setting) and checked on
-    # ``cache/tune6``, ``cache/tune2`` and the 14 px half of ``cache/tune``, SVG input:
+    # the tie-break alone. It adds the shape cues of :func:`pair_cues` too. The four
+    # weights (pixels of the raster) were chosen on ``cache/train6`` (the order of
+    # overlapping true pairs, all cases pooled, with the ILP solved for each setting) and
+    # checked on ``cache/tune6``, ``cache/tune2`` and the 14 px half of ``cache/tune``, SVG
+    # input:
     #
-    #   evidence / inside / completed    train6   tune6   tune2   tune 14 px
-    #   360 / 0 / 0  (before, 10 sw^2)    86.74   90.59   81.93   85.03
-    #   90 / 0 / 0                        86.99   90.94   82.61   85.03
-    #   90 / 144 / 0                      87.31   91.46   83.64   85.92
-    #   90 / 0 / 9                        87.15   90.77   84.32   84.85
-    #   90 / 144 / 9  (default)           87.84   91.99   85.68   85.74
+    #   evidence / inside / completed / hull   train6   tune6   tune2   tune 14 px
+    #   10 sw^2 / 0 / 0 / 0  (before)           86.74   90.59   81.93   85.03
+    #   90 / 0 / 0 / 0                          86.99   90.94   82.61   85.03
+    #   90 / 144 / 0 / 0                        87.31   91.46   83.64   85.92
+    #   90 / 0 / 9 / 0                          87.15   90.77   84.32   84.85
+    #   90 / 144 / 9 / 0                        87.84   91.99   85.68   85.74
+    #   90 / 144 / 9 / 72  (default)            88.13   91.99   86.25   86.81
     #
-    # (shares of pairs, parts matched on their visible masks before vectorizing, so they
-    # differ a little from the benchmark's). The weights were first scaled by the stroke
-    # width squared, as the evidence weight had been; at 14 px that gave 84.31, too much
-    # weight against the coverage terms, which count area, not stroke width. Once the
-    # bounding-box cue speaks for details drawn within a part, the T-junction votes are
-    # worth less than they were given.
+    # (parts matched on their visible masks before vectorizing, so these differ a little
+    # from the benchmark's, which also averages per case). The weights were first scaled by
+    # the stroke width squared, as the evidence weight had been; at 14 px that gave 84.31,
+    # too much weight against the coverage terms, which count area, not stroke width. On a
+    # 14 px copy of train6's icons (``cache/train14``) the default gives 81.59 against
+    # 80.10 before. Once the box and hull cues speak for details drawn within a part, the
+    # T-junction votes are worth less than they were given.
     if config.objective == "weighted":
         score = config.evidence_weight * _net(depth_evidence(parts))
-        if config.inside_weight or config.completed_weight:
+        if config.inside_weight or config.completed_weight or config.hull_weight:
             cues = pair_cues(parts)
-            score = score + config.inside_weight * cues["inside"] + config.completed_weight * cues["completed"]
+            score = (
+                score
+                + config.inside_weight * cues["inside"]
+                + config.completed_weight * cues["completed"]
+                + config.hull_weight * cues["hull"]
+            )
         if np.any(score > 0):
             extra = np.maximum(score, 0.0)
             prior = extra if prior is None else prior + extra

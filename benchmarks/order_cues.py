@@ -19,7 +19,6 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 CUES = ("enclosure", "junction", "continuation")
@@ -84,21 +83,13 @@ def summarize(rows: list[dict]) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from semlayer.data.cases import add_case_arguments, case_folders, map_cases
+
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("folder")
-    ap.add_argument("--input", choices=("svg", "png"), default="svg")
-    ap.add_argument("--jobs", type=int, default=2)
-    ap.add_argument("--limit", type=int, default=0)
+    add_case_arguments(ap)
     args = ap.parse_args(argv)
-    cases = sorted(str(p) for p in Path(args.folder).iterdir() if (p / "gt.svg").exists())
-    if args.limit:
-        cases = cases[: args.limit]
-    tasks = [(c, args.input) for c in cases]
-    if args.jobs > 1:
-        with ProcessPoolExecutor(args.jobs) as ex:
-            results = list(ex.map(_pairs, tasks, chunksize=1))
-    else:
-        results = [_pairs(t) for t in tasks]
+    tasks = [(c, args.input) for c in case_folders(args.folder, limit=args.limit)]
+    results = map_cases(_pairs, tasks, jobs=args.jobs)
     rows = [r for rr in results for r in rr]
     print(json.dumps(summarize(rows), indent=1))
     return 0

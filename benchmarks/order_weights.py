@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -130,23 +129,15 @@ def settings(extra: list[str]) -> list[tuple[str, dict[str, float], bool]]:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from semlayer.data.cases import add_case_arguments, case_folders, map_cases
+
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("folder")
-    ap.add_argument("--input", choices=("svg", "png"), default="svg")
-    ap.add_argument("--jobs", type=int, default=2)
-    ap.add_argument("--limit", type=int, default=0)
+    add_case_arguments(ap)
     ap.add_argument("--weights", action="append", default=[], metavar="E,I,C,H")
     args = ap.parse_args(argv)
     runs = settings(args.weights)
-    folders = sorted(str(p) for p in Path(args.folder).iterdir() if (p / "gt.svg").exists())
-    if args.limit:
-        folders = folders[: args.limit]
-    tasks = [(f, args.input) for f in folders]
-    if args.jobs > 1:
-        with ProcessPoolExecutor(args.jobs) as ex:
-            cases = list(ex.map(_case, tasks, chunksize=2))
-    else:
-        cases = [_case(t) for t in tasks]
+    tasks = [(f, args.input) for f in case_folders(args.folder, limit=args.limit)]
+    cases = map_cases(_case, tasks, jobs=args.jobs, chunksize=2)
     print(f"{len(cases)} cases, {sum(len(c.pairs) for c in cases)} overlapping true pairs")
     print("| weights (evidence / inside / completed / hull) | pooled | case mean |")
     print("| --- | --- | --- |")

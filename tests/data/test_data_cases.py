@@ -185,3 +185,28 @@ def test_variants_are_flattened_svgs():
     overlap = 56**2 - 2 * (1 - math.pi / 4) * 9
     union = rounded_square_area(200, 6) + rounded_square_area(150, 6) - overlap
     assert abs(to_pathops(parse_path_data(d)).area) == pytest.approx(union, rel=1e-5)
+
+
+def test_case_folders_and_map_cases(tmp_path):
+    from semlayer.data.cases import case_folders, map_cases
+
+    for name in ("b", "a", "c"):
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "gt.svg").write_text("<svg/>")
+    (tmp_path / "not-a-case").mkdir()
+    (tmp_path / "cases.json").write_text("{}")
+    assert [p.rsplit("/", 1)[-1] for p in case_folders(tmp_path)] == ["a", "b", "c"]
+    assert [p.rsplit("/", 1)[-1] for p in case_folders(tmp_path, limit=2)] == ["a", "b"]
+    assert map_cases(abs, [-3, 2, -1]) == [3, 2, 1]
+    assert map_cases(abs, [-3, 2, -1], jobs=2) == [3, 2, 1]
+
+
+def test_add_case_arguments():
+    import argparse
+
+    from semlayer.data.cases import add_case_arguments
+
+    ap = argparse.ArgumentParser()
+    add_case_arguments(ap)
+    args = ap.parse_args(["cases", "--input", "png", "--limit", "3"])
+    assert (args.folder, args.input, args.jobs, args.limit) == ("cases", "png", 2, 3)

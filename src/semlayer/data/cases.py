@@ -362,6 +362,33 @@ def find_cases(root: str | Path) -> list[Path]:
     return found
 
 
+def case_folders(root: str | Path, *, limit: int = 0) -> list[str]:
+    """The case folders under ``root`` (those holding a ``gt.svg``), sorted; only the first
+    ``limit`` when it is above 0."""
+    folders = sorted(str(p) for p in Path(root).iterdir() if (p / "gt.svg").exists())
+    return folders[:limit] if limit > 0 else folders
+
+
+def add_case_arguments(parser) -> None:
+    """The arguments of a script that runs the pipeline over benchmark cases: ``folder``,
+    ``--input svg|png``, ``--jobs`` (default 2) and ``--limit`` (the first N cases)."""
+    parser.add_argument("folder", help="a folder of benchmark cases")
+    parser.add_argument("--input", choices=("svg", "png"), default="svg")
+    parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--limit", type=int, default=0)
+
+
+def map_cases(fn, tasks: Sequence, *, jobs: int = 1, chunksize: int = 1) -> list:
+    """``fn`` over ``tasks`` in ``jobs`` worker processes (in this one when ``jobs`` is 1
+    or less), results in the tasks' order. ``fn`` must be importable by the workers."""
+    if jobs > 1:
+        from concurrent.futures import ProcessPoolExecutor
+
+        with ProcessPoolExecutor(jobs) as ex:
+            return list(ex.map(fn, tasks, chunksize=chunksize))
+    return [fn(t) for t in tasks]
+
+
 def load_case(folder: str | Path, *, size: int = 512) -> Case:
     """Read a case's ``meta.json`` and its ground-truth masks from ``gt.svg``."""
     folder = Path(folder)

@@ -339,6 +339,26 @@ def test_merging_fitted_neighbours_saves_nodes_within_its_tolerance():
         FitVectorizer(merge_tolerance=-1.0)
 
 
+def test_compaction_moves_knots_of_a_finely_cut_circle():
+    """Twelve arcs of 30 degrees: pairwise merging stops at six (two 120-degree cubics would
+    turn too far); moving the knots gives one cubic per quarter."""
+    h = 4.0 / 3.0 * np.tan(np.radians(30.0) / 4.0) * 60.0
+    arcs = []
+    for i in range(12):
+        a0, a1 = np.radians(30.0 * i), np.radians(30.0 * (i + 1))
+        p0, p3 = np.array([np.cos(a0), np.sin(a0)]) * 60.0, np.array([np.cos(a1), np.sin(a1)]) * 60.0
+        t0, t3 = np.array([-np.sin(a0), np.cos(a0)]), np.array([-np.sin(a1), np.cos(a1)])
+        arcs.append([p0, p0 + h * t0, p3 - h * t3, p3])
+    fine = np.array(arcs) + 100.0
+    fine[1:, 0] = fine[:-1, 3]
+    fine[-1, 3] = fine[0, 0]
+    out = FitVectorizer(merge_tolerance=0.5)._compact(fine)
+    assert len(out) == 4
+    dense = bz.evaluate(fine, np.linspace(0, 1, 21)).reshape(-1, 2)
+    assert bz.point_distance(out, dense).max() <= 0.5
+    np.testing.assert_array_equal(FitVectorizer(merge_tolerance=0.0)._compact(fine), fine)
+
+
 # -- coordinates -----------------------------------------------------------------------------
 def test_user_units_follow_the_canvas_mapping():
     shape, painted = masks(rect(50, 60, 150, 140, 20))

@@ -172,6 +172,62 @@ def test_merge_restores_a_split_cubic_and_respects_corners_and_groups():
     np.testing.assert_allclose(c[0], bz.line_cubic(np.array([0.0, 0.0]), np.array([9.0, 0.0])), atol=1e-9)
 
 
+def _capsule(r: float, length: float, cap_cuts: tuple[float, ...]) -> np.ndarray:
+    """A closed capsule (two straight sides, two round caps of radius ``r``), clockwise; the
+    left cap's two quarter circles are cut at ``cap_cuts`` (parameters of the first)."""
+    top0, top1 = np.array([0.0, -r]), np.array([length, -r])
+    bot1, bot0 = np.array([length, r]), np.array([0.0, r])
+    right = circle_chain(length, 0.0, r)  # quarters: +x to +y, +y to -x, -x to -y, -y to +x
+    left = circle_chain(0.0, 0.0, r)
+    segs = [bz.line_cubic(top0, top1), right[3], right[0], bz.line_cubic(bot1, bot0)]
+    # the left cap from (0, r) through (-r, 0) to (0, -r): quarters 1 and 2 of the left circle
+    first = bz.split_at_many(left[1], np.array(cap_cuts)) if cap_cuts else left[1][None]
+    segs += list(first) + [left[2]]
+    chain = np.array(segs, dtype=np.float64)
+    chain[1:, 0] = chain[:-1, 3]
+    chain[-1, 3] = chain[0, 0]
+    return chain
+
+
+def test_refit_puts_unequal_arcs_of_a_cap_into_two_cubics_and_keeps_the_lines():
+    chain = _capsule(10.0, 50.0, (0.3, 0.7))
+    assert len(chain) == 8
+    c, err = cr.refit_chain(chain, closed=True, tolerance=0.15)
+    assert len(c) == 6 and err <= 0.15
+    # Closed and G1 everywhere (the capsule has no corner), straight sides kept exactly.
+    np.testing.assert_array_equal(c[1:, 0], c[:-1, 3])
+    np.testing.assert_array_equal(c[-1, 3], c[0, 0])
+    te, ts = cr._end_tangents(c, at_end=True), cr._end_tangents(c, at_end=False)
+    turns = np.degrees(np.arccos(np.clip((te * np.roll(ts, -1, axis=0)).sum(axis=1), -1, 1)))
+    assert turns.max() < 0.1
+    for line in chain[[0, 3]]:
+        assert any(np.allclose(seg, line) for seg in c)
+    # Within the tolerance of the original, both ways.
+    dense = bz.evaluate(chain, np.linspace(0, 1, 41)).reshape(-1, 2)
+    assert bz.point_distance(c, dense).max() <= 0.15
+    assert bz.point_distance(chain, bz.evaluate(c, np.linspace(0, 1, 41)).reshape(-1, 2)).max() <= 0.15
+
+
+def test_refit_of_a_finely_cut_circle_and_what_it_leaves_alone():
+    circle = circle_chain(0.0, 0.0, 30.0)
+    fine = np.concatenate([bz.split_at_many(q, np.array([0.2, 0.5, 0.9])) for q in circle])
+    c, err = cr.refit_chain(fine, closed=True, tolerance=0.05)
+    assert len(c) == 4 and err <= 0.05
+    # A square: corners and lines only, nothing to refit.
+    sq = square_chain(0, 0, 10, 10)
+    c, err = cr.refit_chain(sq, closed=True, tolerance=0.5)
+    np.testing.assert_array_equal(c, sq)
+    assert err == 0.0
+    # Tolerance 0 keeps every segment; a wavy run no single cubic follows is kept.
+    c, _ = cr.refit_chain(fine, closed=True, tolerance=0.0)
+    np.testing.assert_array_equal(c, fine)
+    wave = np.array([[[0, 0], [2, 6], [4, 6], [6, 0]], [[6, 0], [8, -6], [10, -6], [12, 0]], [[12, 0], [14, 6], [16, 6], [18, 0]]], dtype=np.float64)
+    c, _ = cr.refit_chain(wave, closed=False, tolerance=0.05)
+    assert len(c) == 3
+    with pytest.raises(ValueError):
+        cr.refit_chain(fine, closed=True, tolerance=-1.0)
+
+
 # -- ring surgery ---------------------------------------------------------------------------
 def test_a_ring_along_a_closed_input_curve_takes_it_whole():
     chain = circle_chain(100.0, 100.0, 50.0)

@@ -18,7 +18,10 @@ Two steps, both in pixel coordinates (x right, y down, as :class:`semlayer.types
    this off). Each segment is then offset (:func:`offset_toward`: the cubic with the exact
    offset's end points and end tangents, handle lengths fitted to it, halved exactly until
    within :data:`OFFSET_TOLERANCE`; exact for lines). Round joins and caps (arcs of radius
-   ``w / 2`` around a centre-line vertex) collapse to a point and are dropped.
+   ``w / 2`` around a centre-line vertex) collapse to a point and are dropped. The smooth
+   runs of each offset chain are then redrawn with the fewest cubics that stay within
+   :data:`REFIT_TOLERANCE` of it (:func:`refit_chain`, which may move knots where the
+   pairwise merge cannot).
 2. :func:`reuse_ring`: one closed outline ring (the completer's centre-line polyline) is
    matched against the candidates: vertices within :data:`MATCH_TOLERANCE` of a candidate,
    running the same way (up to :data:`MATCH_ANGLE_DEG`), form contact stretches; a greedy
@@ -65,6 +68,12 @@ where it stays within this of all the input segments it replaces. Flattening too
 circles as 8 to 16 quadratics that stray by about 0.1 px from the circle, so one cubic per
 quarter circle is some 0.13 px from them. On the tuning set, 0 / 0.1 / 0.15 / 0.2 px gave
 133 / 101 / 98 / 98 % of potrace's nodes at 98.3 / 98.2 / 98.2 / 98.1 % fidelity."""
+REFIT_TOLERANCE = 0.1
+"""Flattened input only: each offset candidate's smooth runs are redrawn with fewer cubics
+(:func:`refit_chain`) where they stay within this of the offset (about the flattening
+tools' own error). On ``cache/train6`` (SVG input) 0 / 0.05 / 0.1 / 0.15 px left 83.0 /
+84.2 / 84.9 / 85.5 % of the parts with at most potrace's nodes, at 97.51 / 97.49 / 97.46 /
+97.43 % fidelity."""
 MERGE_ANGLE_DEG = 3.0
 """Only segments meeting at a knot whose tangents agree to this angle are merged."""
 MERGE_SAMPLES = 4
@@ -355,7 +364,10 @@ def reuse_candidates(
                 lo, hi = int(bounds[r]), int(bounds[r + 1])
                 e_in = float(err[lo:hi].max()) if hi > lo else 0.0
                 for piece, closed, e in _link(offset, lo, hi, whole):
-                    out.append((piece, closed, float(sign * half), k, e + e_in))
+                    e_merge = 0.0
+                    if merge_tolerance > 0 and len(piece) > 1:
+                        piece, e_merge = refit_chain(piece, closed=closed, tolerance=min(merge_tolerance, REFIT_TOLERANCE))
+                    out.append((piece, closed, float(sign * half), k, e + e_in + e_merge))
     xy, tan, cid, uu, speed = _sample([o[0] for o in out])
     return Candidates(
         chains=tuple(o[0] for o in out),
@@ -658,6 +670,227 @@ def _snap_knots(chain: np.ndarray, *, closed: bool) -> np.ndarray:
     c[j, 3] = mid
     c[nxt, 0] = mid
     return c
+
+
+def refit_chain(chain: np.ndarray, *, closed: bool, tolerance: float = MERGE_TOLERANCE) -> tuple[np.ndarray, float]:
+    """The fewest cubics that draw each smooth run of a chain ``(n, 4, 2)`` (consecutive
+    segments sharing end points; ``closed``: its end is its start) within ``tolerance`` of it.
+
+    A run is a maximal stretch of curved segments meeting at knots whose tangents agree to
+    :data:`MERGE_ANGLE_DEG`; straight segments (:data:`STRAIGHT_TOLERANCE`) and corners end
+    runs and are kept as they are. A run of ``m >= 2`` segments is cut into ``k < m``
+    pieces at equal shares of its turning (plus a quarter weight of its length, so that
+    flat runs are cut by length); each piece becomes one cubic with the run's own points and
+    tangents at its ends (G1 where the run was), its handles fitted by least squares to
+    :data:`REFIT_PIECE_SAMPLES` points of the piece (starting from a circular arc's, then
+    :data:`REFIT_ROUNDS` rounds of parameter correction). The cubics must stay within
+    ``tolerance`` of those points, and their own points within it of the piece. ``k = m -
+    1`` is tried first (most runs fail there, and are kept as they are); when it passes,
+    the least ``k`` that passes wins, from the least that keeps every piece under
+    :data:`MERGE_MAX_TURN_DEG` upwards. Unlike :func:`merge_segments`, which only joins
+    neighbours pairwise, this moves the knots: the four segments of a round cap made of
+    unequal arcs become two. A closed chain that changed may come back rotated (it then
+    starts at a corner or a straight segment); one that did not is returned as it was.
+    Returns the chain and the largest deviation.
+
+    >>> k = 4 / 3 * (math.sqrt(2) - 1)
+    >>> q = np.array([[1., 0.], [1., k], [k, 1.], [0., 1.]]) * 20
+    >>> thirds = bz.split_at_many(q, np.array([0.3, 0.55]))
+    >>> c, err = refit_chain(thirds, closed=False, tolerance=0.05)
+    >>> len(c), bool(err < 0.05), bool(np.allclose(c[0, [0, 3]], q[[0, 3]]))
+    (1, True, True)
+    """
+    c = np.array(chain, dtype=np.float64)
+    n = len(c)
+    if c.ndim != 3 or c.shape[1:] != (4, 2):
+        raise ValueError(f"chain must be (n, 4, 2), got {c.shape}")
+    if not (math.isfinite(tolerance) and tolerance >= 0):
+        raise ValueError(f"tolerance must be >= 0, got {tolerance!r}")
+    if n < 2 or tolerance == 0:
+        return c, 0.0
+    lines = _straight(c)
+    cos_max = math.cos(math.radians(MERGE_ANGLE_DEG))
+    te, ts = _end_tangents(c, at_end=True), _end_tangents(c, at_end=False)
+    knot = np.arange(n)  # knot i joins segment i to segment i + 1 (mod n)
+    smooth = ((te * ts[(knot + 1) % n]).sum(axis=1) >= cos_max) & ~lines & ~lines[(knot + 1) % n]
+    whole = False
+    if closed:
+        if smooth.all():
+            whole = True
+        else:
+            start = (int(np.flatnonzero(~smooth)[0]) + 1) % n
+            c, lines, smooth = np.roll(c, -start, axis=0), np.roll(lines, -start), np.roll(smooth, -start)
+    smooth = smooth[: n - 1]
+    out: list[np.ndarray] = []
+    worst = 0.0
+    refitted = False
+    a = 0
+    while a < n:
+        b = a + 1
+        while b < n and smooth[b - 1]:
+            b += 1
+        run = c[a:b]
+        if b - a >= 2:
+            fitted, err = _refit_run(run, tolerance, closed=whole)
+            if fitted is not None:
+                run = fitted
+                worst = max(worst, err)
+                refitted = True
+        out.append(run)
+        a = b
+    if not refitted:
+        return np.array(chain, dtype=np.float64), 0.0
+    res = np.concatenate(out)
+    res[1:, 0] = res[:-1, 3]
+    if closed:
+        res[-1, 3] = res[0, 0]
+    return res, worst
+
+
+STRAIGHT_TOLERANCE = 0.01
+"""A cubic whose handles lie within this of its chord (pixels) is straight for
+:func:`refit_chain` (an offset line, whose handles moved with its snapped ends)."""
+
+
+def _straight(c: np.ndarray) -> np.ndarray:
+    """``(N,)``: cubics ``(N, 4, 2)`` whose handles lie on their chord, between its ends."""
+    p0, p3 = c[:, 0], c[:, 3]
+    d = p3 - p0
+    n = np.hypot(d[:, 0], d[:, 1])
+    safe = np.maximum(n, 1e-300)[:, None]
+    out = n > 1e-9
+    for h in (c[:, 1], c[:, 2]):
+        r = h - p0
+        cross = np.abs(d[:, 0] * r[:, 1] - d[:, 1] * r[:, 0]) / safe[:, 0]
+        along = (r * d).sum(axis=1) / safe[:, 0]
+        out &= (cross <= STRAIGHT_TOLERANCE) & (along >= -STRAIGHT_TOLERANCE) & (along <= n + STRAIGHT_TOLERANCE)
+    return out
+
+
+REFIT_SAMPLES = 12
+"""Points per segment at which :func:`refit_chain` measures a run's turning."""
+REFIT_PIECE_SAMPLES = 24
+"""Points per piece that a piece's cubic is fitted to and checked at (and 8 times as many
+on the piece, as a polyline, for the check from the cubic back to the piece)."""
+REFIT_ROUNDS = 5
+"""Least-squares / Newton rounds of the pieces' fits in :func:`refit_chain`."""
+
+
+def _refit_run(run: np.ndarray, tolerance: float, *, closed: bool) -> tuple[np.ndarray | None, float]:
+    """Fewer cubics for one smooth run ``(m, 4, 2)`` (see :func:`refit_chain`), or None."""
+    m = len(run)
+    t = np.linspace(0.0, 1.0, REFIT_SAMPLES + 1)
+    pts = _eval(run, t)  # (m, S + 1, 2)
+    d1 = _deriv(run, t)
+    ang = np.arctan2(d1[..., 1], d1[..., 0])
+    dang = (np.diff(ang, axis=1) + np.pi) % (2 * np.pi) - np.pi
+    step_turn = np.abs(dang)  # (m, S)
+    step_len = np.hypot(*np.diff(pts, axis=1).transpose(2, 0, 1))
+    total_turn = float(step_turn.sum())
+    total_len = float(step_len.sum())
+    if total_len <= 0:
+        return None, 0.0
+    measure = step_turn / max(total_turn, 1e-9) + 0.25 * step_len / total_len
+    cum = np.concatenate([[0.0], np.cumsum(measure.ravel())])  # at every sample boundary
+    pos = np.concatenate([(np.arange(m)[:, None] + t[None, :-1]).ravel(), [float(m)]])
+    k_min = max(2 if closed else 1, math.ceil(math.degrees(total_turn) / MERGE_MAX_TURN_DEG - 1e-6))
+    if k_min >= m:
+        return None, 0.0
+    s_fit = np.linspace(0.0, 1.0, REFIT_PIECE_SAMPLES + 1)
+    s_back = np.linspace(0.0, 1.0, 8 * REFIT_PIECE_SAMPLES + 1)
+    # Most runs keep their segments: try the most pieces first and stop when they fail.
+    best: tuple[np.ndarray, float] | None = None
+    for k in [m - 1] + list(range(k_min, m - 1)):
+        bounds = np.concatenate([[0.0], np.interp(cum[-1] * np.arange(1, k) / k, cum, pos), [float(m)]])
+        lo, hi = bounds[:-1], bounds[1:]
+        if np.any(hi - lo <= 1e-9):
+            continue
+        q = _run_points(run, lo[:, None] + (hi - lo)[:, None] * s_fit[None])  # (k, S + 1, 2)
+        chord = np.hypot(*np.diff(q, axis=1).transpose(2, 0, 1))
+        tot = chord.sum(axis=1)
+        if np.any(tot <= 1e-9):
+            continue
+        v = np.concatenate([np.zeros((k, 1)), np.cumsum(chord, axis=1) / tot[:, None]], axis=1)[:, 1:-1]
+        inner = q[:, 1:-1]
+        p0, p3 = q[:, 0], q[:, -1]
+        t0 = _run_tangents(run, lo, at_end=False)
+        t3 = _run_tangents(run, hi, at_end=True)
+        # Start from the circular arc's handles (4/3 tan(turn / 4) of the radius), the
+        # parameters projected onto that cubic: most pieces are near arcs.
+        turn = np.arccos(np.clip((t0 * t3).sum(axis=1), -1.0, 1.0))
+        span = np.hypot(*(p3 - p0).T)
+        arc_h = np.where(turn > 1e-3, 4.0 / 3.0 * np.tan(turn / 4.0) * span / np.maximum(2.0 * np.sin(turn / 2.0), 1e-12), span / 3.0)
+        seg = np.stack([p0, p0 + arc_h[:, None] * t0, p3 - arc_h[:, None] * t3, p3], axis=1)
+        v = np.clip(_newton(seg, inner, v), 0.0, 1.0)
+        for _ in range(REFIT_ROUNDS):
+            alpha, beta = _handles(p0, t0, p3, t3, inner, v)
+            if not np.all(np.isfinite(alpha) & np.isfinite(beta) & (alpha > 0) & (beta > 0) & (alpha < 2 * tot) & (beta < 2 * tot)):
+                seg = None
+                break
+            seg = np.stack([p0, p0 + alpha[:, None] * t0, p3 - beta[:, None] * t3, p3], axis=1)
+            v_new = np.clip(_newton(seg, inner, v), 0.0, 1.0)
+            done = float(np.abs(v_new - v).max()) < MERGE_PARAM_EPS
+            v = v_new
+            if done:
+                break
+        if seg is None:
+            if k == m - 1:
+                return None, 0.0
+            continue
+        for _ in range(3):  # the points' feet on the final cubics
+            v = np.clip(_newton(seg, inner, v), 0.0, 1.0)
+        err = float(np.hypot(*(_eval_rows(seg, v) - inner).transpose(2, 0, 1)).max())
+        if err > tolerance:
+            if k == m - 1:
+                return None, 0.0
+            continue
+        # Back: the cubics' points against the pieces, as fine polylines.
+        dense = _run_points(run, lo[:, None] + (hi - lo)[:, None] * s_back[None])
+        back = _eval_rows(seg, np.broadcast_to(s_fit, (k, len(s_fit))))
+        a_, d_ = dense[:, :-1], np.diff(dense, axis=1)  # (k, D, 2)
+        rel = back[:, :, None, :] - a_[:, None]  # (k, S, D, 2)
+        l2 = np.maximum((d_ * d_).sum(axis=2), 1e-300)[:, None]
+        u = np.clip((rel * d_[:, None]).sum(axis=3) / l2, 0.0, 1.0)
+        gap = np.hypot(*(rel - u[..., None] * d_[:, None]).transpose(3, 0, 1, 2)).min(axis=2)
+        err = max(err, float(gap.max()))
+        if err > tolerance:
+            if k == m - 1:
+                return None, 0.0
+            continue
+        seg[0, 0] = run[0, 0]
+        seg[-1, 3] = run[-1, 3]
+        seg[1:, 0] = seg[:-1, 3]
+        if k < m - 1:
+            return seg, err
+        best = (seg, err)
+    return best if best is not None else (None, 0.0)
+
+
+def _run_points(run: np.ndarray, where: np.ndarray) -> np.ndarray:
+    """Points of a chain ``(m, 4, 2)`` at positions ``where`` (segment index plus parameter,
+    any shape, within ``[0, m]``): shape ``where.shape + (2,)``."""
+    w = np.asarray(where, dtype=np.float64)
+    i = np.clip(np.floor(w).astype(np.int64), 0, len(run) - 1)
+    return _point_rows(run[i.ravel()], (w - i).ravel()).reshape(w.shape + (2,))
+
+
+def _run_tangents(run: np.ndarray, where: np.ndarray, *, at_end: bool) -> np.ndarray:
+    """Unit tangents ``(P, 2)`` of a chain at positions ``where`` ``(P,)``; at a knot, that of
+    the segment before it (``at_end``) or after it."""
+    w = np.asarray(where, dtype=np.float64)
+    i = np.floor(w).astype(np.int64)
+    if at_end:
+        i = np.where((w == i) & (i > 0), i - 1, i)
+    i = np.clip(i, 0, len(run) - 1)
+    t = np.clip(w - i, 0.0, 1.0)
+    c = run[i]
+    mt = 1.0 - t
+    d = 3.0 * ((mt * mt)[:, None] * (c[:, 1] - c[:, 0]) + (2 * mt * t)[:, None] * (c[:, 2] - c[:, 1]) + (t * t)[:, None] * (c[:, 3] - c[:, 2]))
+    n = np.hypot(d[:, 0], d[:, 1])
+    ends = np.where(t >= 0.5, 1, 0)
+    fallback = np.where(ends[:, None] == 1, _end_tangents(c, at_end=True), _end_tangents(c, at_end=False))
+    small = n <= 1e-9 * np.maximum(np.abs(c - c[:, :1]).max(axis=(1, 2)), 1.0)
+    return np.where(small[:, None], fallback, d / np.maximum(n, 1e-300)[:, None])
 
 
 def merge_segments(

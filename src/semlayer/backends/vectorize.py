@@ -70,10 +70,14 @@ tolerance holds per vertex, and its greedy splits leave more nodes than potrace 
 85 / 87 / 88 / 91 / 96 % of the parts with at most potrace's nodes at 96.9 / 96.9 / 96.8 /
 96.8 / 96.6 % fidelity. Measured again later: 0.4 / 0.5 / 0.55 / 0.7 px, 89.5 / 93.9 / 95.2
 / 97.5 % of the parts at 96.86 / 96.69 / 96.60 / 96.23 % fidelity (visible mIoU 94.48 /
-94.46 / 94.43 / 94.37). The smooth runs are then refitted within it as well
-(:func:`semlayer.geometry.curve_reuse.refit_chain`): on ``cache/tune`` (100 cases, PNG
-input) 91.6 -> 94.5 % of the parts at or under potrace's nodes, 96.97 -> 96.87 %
-fidelity."""
+94.46 / 94.43 / 94.37)."""
+REFIT_TOLERANCE = 0.35
+"""After merging, the smooth runs of a fitted chain are redrawn with fewer cubics within
+this (and within ``merge_tolerance``; :func:`semlayer.geometry.curve_reuse.refit_chain`,
+which moves knots). On ``cache/tune`` (100 cases, PNG input) no refit / 0.25 / 0.35 / 0.5
+px left 91.6 / 94.5 / 95.1 / 96.4 % of the parts with at most potrace's nodes (7,118 /
+6,766 / 6,597 / 6,291 nodes) at 96.97 / 96.96 / 96.88 / 96.73 % fidelity: the largest
+that cost under 0.1 of fidelity."""
 CORNER_CUT = 1.0
 """Vertices within ``CORNER_CUT / cos(turn / 2)`` of a corner (smoothed away by the grid)
 are replaced by the intersection of the two sides' lines (at most 3 times this)."""
@@ -407,8 +411,8 @@ class FitVectorizer:
     def _compact(self, chain: np.ndarray) -> np.ndarray:
         """Neighbouring cubics of a fitted chain that meet smoothly become one wherever it
         stays within ``merge_tolerance`` of both (corners stay); then each smooth run is
-        redrawn with fewer cubics where they stay within it too
-        (:func:`semlayer.geometry.curve_reuse.refit_chain`, which moves knots)."""
+        redrawn with fewer cubics where they stay within :data:`REFIT_TOLERANCE` (and
+        ``merge_tolerance``) of it (:func:`semlayer.geometry.curve_reuse.refit_chain`)."""
         if chain is None or len(chain) < 2 or self.merge_tolerance <= 0:
             return chain
         from semlayer.geometry.curve_reuse import _is_line, merge_segments, refit_chain
@@ -417,7 +421,7 @@ class FitVectorizer:
         merged, _, _, _ = merge_segments(chain, lines, np.zeros(len(chain), dtype=np.int64), tolerance=self.merge_tolerance)
         if len(merged) >= 2:
             closed = bool(np.array_equal(merged[0, 0], merged[-1, 3]))
-            merged, _ = refit_chain(merged, closed=closed, tolerance=self.merge_tolerance)
+            merged, _ = refit_chain(merged, closed=closed, tolerance=min(self.merge_tolerance, REFIT_TOLERANCE))
         return merged
 
     # -- centre lines ------------------------------------------------------------------

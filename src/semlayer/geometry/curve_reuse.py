@@ -71,9 +71,9 @@ quarter circle is some 0.13 px from them. On the tuning set, 0 / 0.1 / 0.15 / 0.
 REFIT_TOLERANCE = 0.1
 """Flattened input only: each offset candidate's smooth runs are redrawn with fewer cubics
 (:func:`refit_chain`) where they stay within this of the offset (about the flattening
-tools' own error). On ``cache/train6`` (SVG input) 0 / 0.05 / 0.1 / 0.15 px left 83.0 /
-84.2 / 84.9 / 85.5 % of the parts with at most potrace's nodes, at 97.51 / 97.49 / 97.46 /
-97.43 % fidelity."""
+tools' own error). On ``cache/train6`` (SVG input) 0 / 0.05 / 0.1 px left 83.0 / 85.3 /
+86.9 % of the parts with at most potrace's nodes (25,456 / 24,961 / 24,541 nodes in all),
+at 97.51 / 97.49 / 97.47 % fidelity."""
 MERGE_ANGLE_DEG = 3.0
 """Only segments meeting at a knot whose tangents agree to this angle are merged."""
 MERGE_SAMPLES = 4
@@ -360,14 +360,18 @@ def reuse_candidates(
             offset = offset_toward(segs, lines, signs[group] * half)
             n_input += int(np.count_nonzero(offset.kept))
             bounds = np.searchsorted(group, np.arange(len(runs) + 1))
+            linked = []
             for r, (k, sign, whole) in enumerate(runs):
                 lo, hi = int(bounds[r]), int(bounds[r + 1])
                 e_in = float(err[lo:hi].max()) if hi > lo else 0.0
                 for piece, closed, e in _link(offset, lo, hi, whole):
-                    e_merge = 0.0
-                    if merge_tolerance > 0 and len(piece) > 1:
-                        piece, e_merge = refit_chain(piece, closed=closed, tolerance=min(merge_tolerance, REFIT_TOLERANCE))
-                    out.append((piece, closed, float(sign * half), k, e + e_in + e_merge))
+                    linked.append((piece, closed, float(sign * half), k, e + e_in))
+            if merge_tolerance > 0 and linked:
+                refits = refit_chains(
+                    [li[0] for li in linked], [li[1] for li in linked], tolerance=min(merge_tolerance, REFIT_TOLERANCE)
+                )
+                linked = [(c, li[1], li[2], li[3], li[4] + e) for li, (c, e) in zip(linked, refits)]
+            out += linked
     xy, tan, cid, uu, speed = _sample([o[0] for o in out])
     return Candidates(
         chains=tuple(o[0] for o in out),
@@ -678,20 +682,22 @@ def refit_chain(chain: np.ndarray, *, closed: bool, tolerance: float = MERGE_TOL
 
     A run is a maximal stretch of curved segments meeting at knots whose tangents agree to
     :data:`MERGE_ANGLE_DEG`; straight segments (:data:`STRAIGHT_TOLERANCE`) and corners end
-    runs and are kept as they are. A run of ``m >= 2`` segments is cut into ``k < m``
-    pieces at equal shares of its turning (plus a quarter weight of its length, so that
-    flat runs are cut by length); each piece becomes one cubic with the run's own points and
-    tangents at its ends (G1 where the run was), its handles fitted by least squares to
-    :data:`REFIT_PIECE_SAMPLES` points of the piece (starting from a circular arc's, then
-    :data:`REFIT_ROUNDS` rounds of parameter correction). The cubics must stay within
-    ``tolerance`` of those points, and their own points within it of the piece. ``k = m -
-    1`` is tried first (most runs fail there, and are kept as they are); when it passes,
-    the least ``k`` that passes wins, from the least that keeps every piece under
-    :data:`MERGE_MAX_TURN_DEG` upwards. Unlike :func:`merge_segments`, which only joins
-    neighbours pairwise, this moves the knots: the four segments of a round cap made of
-    unequal arcs become two. A closed chain that changed may come back rotated (it then
-    starts at a corner or a straight segment); one that did not is returned as it was.
-    Returns the chain and the largest deviation.
+    runs and are kept as they are. A run's pieces may start and end at its knots and at
+    :data:`REFIT_STEPS` equal parameter steps of each segment. A piece within one segment
+    is its exact sub-curve; a piece across knots, turning at most
+    :data:`MERGE_MAX_TURN_DEG`, becomes one cubic with the run's own points and tangents at
+    its ends (G1 where the run was), its handles fitted by least squares (starting from a
+    circular arc's, then :data:`REFIT_ROUNDS` rounds of parameter correction). Every such
+    piece is screened at :data:`REFIT_SCREEN_SAMPLES` points; dynamic programming finds the
+    fewest pieces (ties: the least deviation) from the run's start to its end (a closed run:
+    from each knot once round); the pieces it chose are checked at
+    :data:`REFIT_PIECE_SAMPLES` points and back, and a failing one is ruled out and the
+    search repeated (:data:`REFIT_RETRIES` times). Only fewer cubics than the run had
+    replace it. Unlike :func:`merge_segments`, which only joins neighbours pairwise, this
+    moves knots: the four segments of a round cap made of unequal arcs become two. A closed
+    chain that changed may come back rotated (it then starts at a corner or a straight
+    segment); one that did not is returned as it was. Returns the chain and the largest
+    deviation.
 
     >>> k = 4 / 3 * (math.sqrt(2) - 1)
     >>> q = np.array([[1., 0.], [1., k], [k, 1.], [0., 1.]]) * 20
@@ -700,14 +706,60 @@ def refit_chain(chain: np.ndarray, *, closed: bool, tolerance: float = MERGE_TOL
     >>> len(c), bool(err < 0.05), bool(np.allclose(c[0, [0, 3]], q[[0, 3]]))
     (1, True, True)
     """
-    c = np.array(chain, dtype=np.float64)
-    n = len(c)
-    if c.ndim != 3 or c.shape[1:] != (4, 2):
-        raise ValueError(f"chain must be (n, 4, 2), got {c.shape}")
-    if not (math.isfinite(tolerance) and tolerance >= 0):
+    ((c, err),) = refit_chains([chain], [closed], tolerance=tolerance)
+    return c, err
+
+
+def refit_chains(
+    chains: list[np.ndarray], closed: list[bool], *, tolerance: float = MERGE_TOLERANCE
+) -> list[tuple[np.ndarray, float]]:
+    """:func:`refit_chain` of many chains at once (their pieces are fitted in one batch)."""
+    if not (isinstance(tolerance, (int, float)) and math.isfinite(tolerance) and tolerance >= 0):
         raise ValueError(f"tolerance must be >= 0, got {tolerance!r}")
-    if n < 2 or tolerance == 0:
-        return c, 0.0
+    prepared = []
+    runs: list[tuple[np.ndarray, bool]] = []
+    for chain, cl in zip(chains, closed):
+        c = np.array(chain, dtype=np.float64)
+        if c.ndim != 3 or c.shape[1:] != (4, 2):
+            raise ValueError(f"chain must be (n, 4, 2), got {c.shape}")
+        if len(c) < 2 or tolerance == 0:
+            prepared.append((c, None))
+            continue
+        c, bounds, whole = _smooth_runs(c, bool(cl))
+        ids = []
+        for lo, hi in bounds:
+            if hi - lo >= 2:
+                ids.append(len(runs))
+                runs.append((c[lo:hi], whole))
+            else:
+                ids.append(None)
+        prepared.append((c, (bounds, ids)))
+    fitted = _refit_runs(runs, tolerance) if runs else []
+    out = []
+    for chain, cl, (c, info) in zip(chains, closed, prepared):
+        if info is None or not any(i is not None and fitted[i][0] is not None for i in info[1]):
+            out.append((np.array(chain, dtype=np.float64), 0.0))
+            continue
+        pieces, worst = [], 0.0
+        for (lo, hi), i in zip(*info):
+            if i is not None and fitted[i][0] is not None:
+                pieces.append(fitted[i][0])
+                worst = max(worst, fitted[i][1])
+            else:
+                pieces.append(c[lo:hi])
+        res = np.concatenate(pieces)
+        res[1:, 0] = res[:-1, 3]
+        if cl:
+            res[-1, 3] = res[0, 0]
+        out.append((res, worst))
+    return out
+
+
+def _smooth_runs(c: np.ndarray, closed: bool) -> tuple[np.ndarray, list[tuple[int, int]], bool]:
+    """A chain's runs (see :func:`refit_chain`): the chain (a closed one rotated to start
+    after a corner or a straight segment, if it has one), the runs' segment ranges, and
+    whether the chain is one closed run."""
+    n = len(c)
     lines = _straight(c)
     cos_max = math.cos(math.radians(MERGE_ANGLE_DEG))
     te, ts = _end_tangents(c, at_end=True), _end_tangents(c, at_end=False)
@@ -719,32 +771,17 @@ def refit_chain(chain: np.ndarray, *, closed: bool, tolerance: float = MERGE_TOL
             whole = True
         else:
             start = (int(np.flatnonzero(~smooth)[0]) + 1) % n
-            c, lines, smooth = np.roll(c, -start, axis=0), np.roll(lines, -start), np.roll(smooth, -start)
+            c, smooth = np.roll(c, -start, axis=0), np.roll(smooth, -start)
     smooth = smooth[: n - 1]
-    out: list[np.ndarray] = []
-    worst = 0.0
-    refitted = False
+    bounds = []
     a = 0
     while a < n:
         b = a + 1
         while b < n and smooth[b - 1]:
             b += 1
-        run = c[a:b]
-        if b - a >= 2:
-            fitted, err = _refit_run(run, tolerance, closed=whole)
-            if fitted is not None:
-                run = fitted
-                worst = max(worst, err)
-                refitted = True
-        out.append(run)
+        bounds.append((a, b))
         a = b
-    if not refitted:
-        return np.array(chain, dtype=np.float64), 0.0
-    res = np.concatenate(out)
-    res[1:, 0] = res[:-1, 3]
-    if closed:
-        res[-1, 3] = res[0, 0]
-    return res, worst
+    return c, bounds, whole
 
 
 STRAIGHT_TOLERANCE = 0.01
@@ -770,108 +807,231 @@ def _straight(c: np.ndarray) -> np.ndarray:
 REFIT_SAMPLES = 12
 """Points per segment at which :func:`refit_chain` measures a run's turning."""
 REFIT_PIECE_SAMPLES = 24
-"""Points per piece that a piece's cubic is fitted to and checked at (and 8 times as many
-on the piece, as a polyline, for the check from the cubic back to the piece)."""
+"""Points per piece that a chosen piece's cubic is fitted to and checked at (and 4 times as
+many on the piece, as a polyline, for the check from the cubic back to the piece)."""
 REFIT_ROUNDS = 5
 """Least-squares / Newton rounds of the pieces' fits in :func:`refit_chain`."""
 
 
-def _refit_run(run: np.ndarray, tolerance: float, *, closed: bool) -> tuple[np.ndarray | None, float]:
-    """Fewer cubics for one smooth run ``(m, 4, 2)`` (see :func:`refit_chain`), or None."""
-    m = len(run)
+REFIT_STEPS = 2
+"""Steps per segment at whose ends :func:`refit_chain` may cut (its knots and its middle).
+On 31 ``cache/train6`` icons (every 12th, SVG input), 2 / 3 / 4 steps gave 2,061 / 2,068 /
+2,046 nodes (2,133 without the refit) for 20.5 / 26.3 / 42.1 ms of refitting per icon (one
+run each, one after the other)."""
+REFIT_SCREEN_SAMPLES = 8
+"""Points per span at which every possible piece is first screened ..."""
+REFIT_RETRIES = 4
+"""... and times the fewest pieces are sought again when a chosen piece fails the close
+check (:data:`REFIT_PIECE_SAMPLES` points, and back)."""
+
+
+def _refit_runs(runs: list[tuple[np.ndarray, bool]], tolerance: float) -> list[tuple[np.ndarray | None, float]]:
+    """Fewer cubics for smooth runs ``(m, 4, 2)`` (``True``: the run is a whole closed
+    chain), see :func:`refit_chain`: per run the new chain and its largest deviation, or
+    ``(None, 0)`` where no fewer cubics do. Every possible piece of every run is screened
+    in one batch; the pieces chosen are checked closely, again in one batch."""
+    h = REFIT_STEPS
+    max_turn = math.radians(MERGE_MAX_TURN_DEG)
     t = np.linspace(0.0, 1.0, REFIT_SAMPLES + 1)
-    pts = _eval(run, t)  # (m, S + 1, 2)
-    d1 = _deriv(run, t)
-    ang = np.arctan2(d1[..., 1], d1[..., 0])
-    dang = (np.diff(ang, axis=1) + np.pi) % (2 * np.pi) - np.pi
-    step_turn = np.abs(dang)  # (m, S)
-    step_len = np.hypot(*np.diff(pts, axis=1).transpose(2, 0, 1))
-    total_turn = float(step_turn.sum())
-    total_len = float(step_len.sum())
-    if total_len <= 0:
-        return None, 0.0
-    measure = step_turn / max(total_turn, 1e-9) + 0.25 * step_len / total_len
-    cum = np.concatenate([[0.0], np.cumsum(measure.ravel())])  # at every sample boundary
-    pos = np.concatenate([(np.arange(m)[:, None] + t[None, :-1]).ravel(), [float(m)]])
-    k_min = max(2 if closed else 1, math.ceil(math.degrees(total_turn) / MERGE_MAX_TURN_DEG - 1e-6))
-    if k_min >= m:
-        return None, 0.0
-    s_fit = np.linspace(0.0, 1.0, REFIT_PIECE_SAMPLES + 1)
-    s_back = np.linspace(0.0, 1.0, 8 * REFIT_PIECE_SAMPLES + 1)
-    # Most runs keep their segments: try the most pieces first and stop when they fail.
-    best: tuple[np.ndarray, float] | None = None
-    for k in [m - 1] + list(range(k_min, m - 1)):
-        bounds = np.concatenate([[0.0], np.interp(cum[-1] * np.arange(1, k) / k, cum, pos), [float(m)]])
-        lo, hi = bounds[:-1], bounds[1:]
-        if np.any(hi - lo <= 1e-9):
+    works, infos = [], []
+    offset = 0
+    span_lo, span_hi, span_run, span_a, span_b = [], [], [], [], []
+    for r, (run, closed) in enumerate(runs):
+        m = len(run)
+        work = np.concatenate([run, run]) if closed else run
+        n_pos = (2 * m if closed else m) * h + 1
+        grid = np.arange(n_pos) / h  # cut positions on ``work``
+        d1 = _deriv(work, t)
+        ang = np.arctan2(d1[..., 1], d1[..., 0])
+        dang = np.abs((np.diff(ang, axis=1) + np.pi) % (2 * np.pi) - np.pi)  # an S-bend counts both ways
+        cum = np.concatenate([[0.0], np.cumsum(dang.ravel())])
+        cum_pos = np.concatenate([(np.arange(len(work))[:, None] + t[None, :-1]).ravel(), [float(len(work))]])
+        turn_at = np.interp(grid, cum_pos, cum)
+        span = m * h  # a closed run's pieces start in its first copy and end within one turn
+        a_idx, b_idx = np.triu_indices(n_pos, k=1)
+        keep = (b_idx - a_idx <= span) & (turn_at[b_idx] - turn_at[a_idx] <= max_turn)
+        keep &= a_idx // h < (b_idx + h - 1) // h - 1  # crosses a knot (else: an exact sub-curve)
+        if closed:
+            keep &= a_idx < span
+        a_idx, b_idx = a_idx[keep], b_idx[keep]
+        works.append(work)
+        infos.append((m, closed, n_pos, grid, span, offset))
+        span_lo.append(offset + grid[a_idx])
+        span_hi.append(offset + grid[b_idx])
+        span_run.append(np.full(len(a_idx), r))
+        span_a.append(a_idx)
+        span_b.append(b_idx)
+        offset += len(work)
+    big = np.concatenate(works)
+    lo_all, hi_all = np.concatenate(span_lo), np.concatenate(span_hi)
+    run_all, a_all, b_all = np.concatenate(span_run), np.concatenate(span_a), np.concatenate(span_b)
+    out: list[tuple[np.ndarray | None, float]] = [(None, 0.0)] * len(runs)
+    if not len(lo_all):
+        return out
+    _, err = _fit_spans(big, lo_all, hi_all, REFIT_SCREEN_SAMPLES)
+    good = err <= tolerance
+    tables = []
+    for r, (m, closed, n_pos, grid, span, off) in enumerate(infos):
+        sel = good & (run_all == r)
+        ok = np.zeros((n_pos, n_pos), dtype=bool)
+        err_of = np.full((n_pos, n_pos), np.inf)
+        ok[a_all[sel], b_all[sel]] = True
+        err_of[a_all[sel], b_all[sel]] = err[sel]
+        pos = np.arange(n_pos)
+        exact = (pos[:, None] < pos[None, :]) & (pos[:, None] // h >= (pos[None, :] + h - 1) // h - 1)
+        ok |= exact
+        err_of[exact] = 0.0
+        tables.append([ok, err_of, exact, {}, sel.any()])
+    pending = [r for r in range(len(runs)) if tables[r][4]]
+    chosen: dict[int, tuple[int, float, list[tuple[int, int]]]] = {}
+    for _ in range(REFIT_RETRIES):
+        if not pending:
+            break
+        checks = []  # (run, a, b) of fitted pieces to check closely
+        for r in pending:
+            m, closed, n_pos, grid, span, off = infos[r]
+            ok, err_of, exact, fits, _ = tables[r]
+            best = None
+            for s0 in ([j * h for j in range(m)] if closed else [0]):
+                path = _fewest_pieces(ok, err_of, s0, s0 + span if closed else n_pos - 1)
+                if path is None:
+                    continue
+                worst = max(float(err_of[a, b]) for a, b in path)
+                if best is None or (len(path), worst) < (best[0], best[1]):
+                    best = (len(path), worst, path)
+            if best is None or best[0] >= m:
+                chosen.pop(r, None)
+                continue
+            chosen[r] = best
+            checks += [(r, a, b) for a, b in best[2] if not exact[a, b] and (a, b) not in fits]
+        failed = set()
+        if checks:
+            lo = np.array([infos[r][5] + infos[r][3][a] for r, a, _ in checks])
+            hi = np.array([infos[r][5] + infos[r][3][b] for r, _, b in checks])
+            fine, e = _fit_spans(big, lo, hi, REFIT_PIECE_SAMPLES)
+            for k, (r, a, b) in enumerate(checks):
+                ek = float(e[k])
+                if ek <= tolerance:
+                    ek = max(ek, _back_error(big, float(lo[k]), float(hi[k]), fine[k]))
+                ok, err_of, _, fits, _ = tables[r]
+                if ek > tolerance:
+                    ok[a, b] = False
+                    failed.add(r)
+                else:
+                    fits[(a, b)] = fine[k]
+                    err_of[a, b] = ek
+        pending = sorted(failed)
+    for r, best in chosen.items():
+        if r in pending:  # still failing after the retries
             continue
-        q = _run_points(run, lo[:, None] + (hi - lo)[:, None] * s_fit[None])  # (k, S + 1, 2)
-        chord = np.hypot(*np.diff(q, axis=1).transpose(2, 0, 1))
-        tot = chord.sum(axis=1)
-        if np.any(tot <= 1e-9):
-            continue
-        v = np.concatenate([np.zeros((k, 1)), np.cumsum(chord, axis=1) / tot[:, None]], axis=1)[:, 1:-1]
-        inner = q[:, 1:-1]
-        p0, p3 = q[:, 0], q[:, -1]
-        t0 = _run_tangents(run, lo, at_end=False)
-        t3 = _run_tangents(run, hi, at_end=True)
-        # Start from the circular arc's handles (4/3 tan(turn / 4) of the radius), the
-        # parameters projected onto that cubic: most pieces are near arcs.
-        turn = np.arccos(np.clip((t0 * t3).sum(axis=1), -1.0, 1.0))
-        span = np.hypot(*(p3 - p0).T)
-        arc_h = np.where(turn > 1e-3, 4.0 / 3.0 * np.tan(turn / 4.0) * span / np.maximum(2.0 * np.sin(turn / 2.0), 1e-12), span / 3.0)
-        seg = np.stack([p0, p0 + arc_h[:, None] * t0, p3 - arc_h[:, None] * t3, p3], axis=1)
-        v = np.clip(_newton(seg, inner, v), 0.0, 1.0)
-        for _ in range(REFIT_ROUNDS):
-            alpha, beta = _handles(p0, t0, p3, t3, inner, v)
-            if not np.all(np.isfinite(alpha) & np.isfinite(beta) & (alpha > 0) & (beta > 0) & (alpha < 2 * tot) & (beta < 2 * tot)):
-                seg = None
-                break
-            seg = np.stack([p0, p0 + alpha[:, None] * t0, p3 - beta[:, None] * t3, p3], axis=1)
-            v_new = np.clip(_newton(seg, inner, v), 0.0, 1.0)
-            done = float(np.abs(v_new - v).max()) < MERGE_PARAM_EPS
-            v = v_new
-            if done:
-                break
-        if seg is None:
-            if k == m - 1:
-                return None, 0.0
-            continue
-        for _ in range(3):  # the points' feet on the final cubics
-            v = np.clip(_newton(seg, inner, v), 0.0, 1.0)
-        err = float(np.hypot(*(_eval_rows(seg, v) - inner).transpose(2, 0, 1)).max())
-        if err > tolerance:
-            if k == m - 1:
-                return None, 0.0
-            continue
-        # Back: the cubics' points against the pieces, as fine polylines.
-        dense = _run_points(run, lo[:, None] + (hi - lo)[:, None] * s_back[None])
-        back = _eval_rows(seg, np.broadcast_to(s_fit, (k, len(s_fit))))
-        a_, d_ = dense[:, :-1], np.diff(dense, axis=1)  # (k, D, 2)
-        rel = back[:, :, None, :] - a_[:, None]  # (k, S, D, 2)
-        l2 = np.maximum((d_ * d_).sum(axis=2), 1e-300)[:, None]
-        u = np.clip((rel * d_[:, None]).sum(axis=3) / l2, 0.0, 1.0)
-        gap = np.hypot(*(rel - u[..., None] * d_[:, None]).transpose(3, 0, 1, 2)).min(axis=2)
-        err = max(err, float(gap.max()))
-        if err > tolerance:
-            if k == m - 1:
-                return None, 0.0
-            continue
-        seg[0, 0] = run[0, 0]
-        seg[-1, 3] = run[-1, 3]
+        m, closed, n_pos, grid, span, off = infos[r]
+        _, err_of, exact, fits, _ = tables[r]
+        work, run = works[r], runs[r][0]
+        segs = []
+        for a, b in best[2]:
+            if (a, b) in fits:
+                segs.append(fits[(a, b)])
+            else:
+                i = a // h
+                lo, hi = grid[a] - i, grid[b] - i
+                segs.append(work[i] if (lo == 0.0 and hi == 1.0) else _sub(work[i], lo, hi))
+        seg = np.array(segs)
         seg[1:, 0] = seg[:-1, 3]
-        if k < m - 1:
-            return seg, err
-        best = (seg, err)
-    return best if best is not None else (None, 0.0)
+        if closed:
+            seg[-1, 3] = seg[0, 0]
+        else:
+            seg[0, 0], seg[-1, 3] = run[0, 0], run[-1, 3]
+        out[r] = (seg, max(float(err_of[a, b]) for a, b in best[2]))
+    return out
+
+
+def _back_error(run: np.ndarray, lo: float, hi: float, seg: np.ndarray) -> float:
+    """Largest distance of a cubic's points (:data:`REFIT_PIECE_SAMPLES`) from the span
+    ``lo .. hi`` of a chain, measured on the span as a polyline four times as fine."""
+    dense = _run_points(run, lo + (hi - lo) * np.linspace(0.0, 1.0, 4 * REFIT_PIECE_SAMPLES + 1))
+    back = _eval(seg[None], np.linspace(0.0, 1.0, REFIT_PIECE_SAMPLES + 1)[1:-1])[0]
+    return float(_polyline_distance(back, dense).max())
+
+
+def _fewest_pieces(ok: np.ndarray, err: np.ndarray, start: int, end: int) -> list[tuple[int, int]] | None:
+    """The fewest consecutive pieces ``(a, b)`` with ``ok[a, b]`` from ``start`` to ``end``
+    (ties: the least largest ``err``), by dynamic programming over the cut positions."""
+    n = end - start + 1
+    count = np.full(n, np.inf)
+    worst = np.full(n, np.inf)
+    prev = np.full(n, -1, dtype=np.int64)
+    count[0], worst[0] = 0.0, 0.0
+    for j in range(1, n):
+        b = start + j
+        src = np.flatnonzero(ok[start : b, b])
+        if not len(src):
+            continue
+        c = count[src] + 1.0
+        w = np.maximum(worst[src], err[start + src, b])
+        order = np.lexsort((w, c))
+        k = src[order[0]]
+        if np.isfinite(c[order[0]]):
+            count[j], worst[j], prev[j] = c[order[0]], w[order[0]], k
+    if not np.isfinite(count[-1]):
+        return None
+    path = []
+    j = n - 1
+    while j > 0:
+        i = int(prev[j])
+        path.append((start + i, start + j))
+        j = i
+    return path[::-1]
+
+
+def _fit_spans(run: np.ndarray, lo: np.ndarray, hi: np.ndarray, samples: int) -> tuple[np.ndarray, np.ndarray]:
+    """One cubic per span ``lo[i] .. hi[i]`` of a chain (positions: segment plus parameter)
+    with the chain's points and tangents at both ends, handles fitted by least squares to
+    ``samples`` points of the span; and the largest distance of those points from it
+    ``(P,)`` (inf where no cubic with forward handles fits)."""
+    p = len(lo)
+    s_fit = np.linspace(0.0, 1.0, samples + 1)
+    q = _run_points(run, lo[:, None] + (hi - lo)[:, None] * s_fit[None])  # (P, S + 1, 2)
+    chord = np.hypot(*np.diff(q, axis=1).transpose(2, 0, 1))
+    tot = np.maximum(chord.sum(axis=1), 1e-12)
+    v = (np.cumsum(chord, axis=1) / tot[:, None])[:, :-1]
+    inner = q[:, 1:-1]
+    p0, p3 = q[:, 0], q[:, -1]
+    t0 = _run_tangents(run, lo, at_end=False)
+    t3 = _run_tangents(run, hi, at_end=True)
+    # Start from the circular arc's handles (4/3 tan(turn / 4) of the radius), the points'
+    # parameters projected onto that cubic: most spans are near arcs.
+    turn = np.arccos(np.clip((t0 * t3).sum(axis=1), -1.0, 1.0))
+    gap = np.hypot(*(p3 - p0).T)
+    arc_h = np.where(turn > 1e-3, 4.0 / 3.0 * np.tan(turn / 4.0) * gap / np.maximum(2.0 * np.sin(turn / 2.0), 1e-12), gap / 3.0)
+    seg = np.stack([p0, p0 + arc_h[:, None] * t0, p3 - arc_h[:, None] * t3, p3], axis=1)
+    v = np.clip(_newton(seg, inner, v), 0.0, 1.0)
+    bad = np.zeros(p, dtype=bool)
+    for _ in range(REFIT_ROUNDS):
+        alpha, beta = _handles(p0, t0, p3, t3, inner, v)
+        bad |= ~(np.isfinite(alpha) & np.isfinite(beta) & (alpha > 0) & (beta > 0) & (alpha < 2 * tot) & (beta < 2 * tot))
+        alpha = np.where(bad, gap / 3.0, alpha)
+        beta = np.where(bad, gap / 3.0, beta)
+        seg = np.stack([p0, p0 + alpha[:, None] * t0, p3 - beta[:, None] * t3, p3], axis=1)
+        v = np.clip(_newton(seg, inner, v), 0.0, 1.0)
+    for _ in range(2):  # the points' feet on the final cubics
+        v = np.clip(_newton(seg, inner, v), 0.0, 1.0)
+    err = np.hypot(*(_eval_rows(seg, v) - inner).transpose(2, 0, 1)).max(axis=1)
+    err = np.where(bad, np.inf, err)
+    return seg, err
 
 
 def _run_points(run: np.ndarray, where: np.ndarray) -> np.ndarray:
     """Points of a chain ``(m, 4, 2)`` at positions ``where`` (segment index plus parameter,
-    any shape, within ``[0, m]``): shape ``where.shape + (2,)``."""
+    shape ``(..., S)`` within ``[0, m]``): shape ``where.shape + (2,)``. The last point of
+    each row is taken from the segment before it where it is a knot, so that a row ending
+    where one of several chains laid end to end ends stays on that chain."""
     w = np.asarray(where, dtype=np.float64)
-    i = np.clip(np.floor(w).astype(np.int64), 0, len(run) - 1)
-    return _point_rows(run[i.ravel()], (w - i).ravel()).reshape(w.shape + (2,))
+    i = np.floor(w).astype(np.int64)
+    last = np.zeros(w.shape, dtype=bool)
+    last[..., -1] = True
+    i = np.where(last & (w == i) & (i > 0), i - 1, i)
+    i = np.clip(i, 0, len(run) - 1)
+    return _point_rows(run[i.ravel()], np.clip(w - i, 0.0, 1.0).ravel()).reshape(w.shape + (2,))
 
 
 def _run_tangents(run: np.ndarray, where: np.ndarray, *, at_end: bool) -> np.ndarray:

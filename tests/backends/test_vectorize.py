@@ -352,11 +352,18 @@ def test_compaction_moves_knots_of_a_finely_cut_circle():
     fine = np.array(arcs) + 100.0
     fine[1:, 0] = fine[:-1, 3]
     fine[-1, 3] = fine[0, 0]
-    out = FitVectorizer(merge_tolerance=0.5)._compact(fine)
+    out = FitVectorizer(merge_tolerance=0.5)._compact(fine, closed=True)
     assert len(out) == 4
     dense = bz.evaluate(fine, np.linspace(0, 1, 21)).reshape(-1, 2)
     assert bz.point_distance(out, dense).max() <= 0.5
-    np.testing.assert_array_equal(FitVectorizer(merge_tolerance=0.0)._compact(fine), fine)
+    np.testing.assert_array_equal(FitVectorizer(merge_tolerance=0.0)._compact(fine, closed=True), fine)
+    # The same loop as an open centre line (a skeleton edge from a node back to it) keeps
+    # its ends at the node, so that a tour through the node still closes.
+    edge = fine[[3, 4, 5, 6, 7, 8, 9, 10, 11, 0, 1, 2]]  # starts at 90 degrees, not at a knot of the fit
+    out = FitVectorizer(merge_tolerance=0.5)._compact(edge, closed=False)
+    assert len(out) < len(edge)
+    np.testing.assert_array_equal(out[0, 0], edge[0, 0])
+    np.testing.assert_array_equal(out[-1, 3], edge[-1, 3])
 
 
 # -- coordinates -----------------------------------------------------------------------------

@@ -406,9 +406,9 @@ class FitVectorizer:
             tangents=tangents[idx],
             tangent_window=TANGENT_WINDOW,
             straight_run=STRAIGHT_RUN,
-        ))
+        ), closed=True)
 
-    def _compact(self, chain: np.ndarray) -> np.ndarray:
+    def _compact(self, chain: np.ndarray, *, closed: bool) -> np.ndarray:
         """Neighbouring cubics of a fitted chain that meet smoothly become one wherever it
         stays within ``merge_tolerance`` of both (corners stay); then each smooth run is
         redrawn with fewer cubics where they stay within :data:`REFIT_TOLERANCE` (and
@@ -420,7 +420,8 @@ class FitVectorizer:
         lines = np.array([_is_line(seg) for seg in chain], dtype=bool)
         merged, _, _, _ = merge_segments(chain, lines, np.zeros(len(chain), dtype=np.int64), tolerance=self.merge_tolerance)
         if len(merged) >= 2:
-            closed = bool(np.array_equal(merged[0, 0], merged[-1, 3]))
+            # ``closed`` from the caller: an open centre line whose ends meet (a loop edge of
+            # a skeleton) must keep them where they are, and a closed refit may rotate.
             merged, _ = refit_chain(merged, closed=closed, tolerance=min(self.merge_tolerance, REFIT_TOLERANCE))
         return merged
 
@@ -491,7 +492,7 @@ class FitVectorizer:
             tangents=tangents,
             tangent_window=TANGENT_WINDOW,
             straight_run=STRAIGHT_RUN,
-        ))
+        ), closed=closed)
 
     def _edge_chains(self, graph: SkeletonGraph, stats: dict) -> list[np.ndarray | None]:
         chains: list[np.ndarray | None] = []

@@ -1,7 +1,7 @@
 """Curve reuse on a benchmark folder: reused share, node counts, fidelity, vectorize time.
 
 Run: ``python benchmarks/curve_reuse.py [benchmarks/dev] [--backend reuse] [--jobs 2]
-[--limit N] [--input svg,png] [--no-potrace] [--merge-tolerance PX] [--json FILE]``.
+[--limit N] [--input svg,png] [--no-potrace] [--merge-tolerance PX] [--node-cap PX] [--json FILE]``.
 
 For every case the pipeline (``semlayer.pipeline.decompose``, default config with the chosen
 vectorize backend) runs on ``input.svg`` and on ``input.png``. Printed per input kind:
@@ -10,7 +10,9 @@ vectorize backend) runs on ``input.svg`` and on ``input.png``. Printed per input
   curves) and the share over all parts' outline length; bridges per part;
 - nodes per part against potrace's on the same part's shape mask
   (:func:`semlayer.backends.vectorize.potrace_node_count`, computed outside the timed
-  pipeline): totals, and the share of parts with at most potrace's nodes;
+  pipeline): totals, and the share of parts with at most potrace's nodes; how many parts the
+  run-time node cap (:func:`semlayer.backends.vectorize.cap_nodes`) redrew, refitted
+  (``parts_capped_refit``) or as potrace draws them (``parts_capped_potrace``);
 - fidelity: IoU of the dark pixels (coverage >= 0.5) of the output rendered at 512 px
   (:func:`semlayer.stages.rasterize.render_svg` on :func:`make_canvas`) and of ``input.png``;
 - the vectorize stage's time per icon (median and mean) and the whole pipeline's.
@@ -76,6 +78,8 @@ def _run(task: tuple) -> dict:
                 "bridges": st.get("bridges"),
                 "seam_angle_deg": st.get("seam_angle_deg"),
                 "source": st.get("source"),
+                "capped_from": (st.get("capped_from") or {}).get("nodes"),
+                "refit_px": st.get("refit_px"),
             }
         )
     return {
@@ -121,6 +125,8 @@ def _summary(rows: list[dict], kind: str) -> dict:
         "nodes_median": statistics.median(n for n, _ in paired) if paired else None,
         "potrace_nodes_median": statistics.median(m for _, m in paired) if paired else None,
         "parts_nodes_le_potrace": (sum(n <= m for n, m in paired) / len(paired)) if paired else None,
+        "parts_capped_refit": sum(p.get("capped_from") is not None and p.get("refit_px") is not None for p in parts),
+        "parts_capped_potrace": sum(p.get("capped_from") is not None and p.get("refit_px") is None for p in parts),
     }
     return out
 
@@ -134,6 +140,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--limit", type=int, default=0)
     ap.add_argument("--no-potrace", action="store_true")
     ap.add_argument("--merge-tolerance", type=float, help="reuse backend option (pixels; 0: no merging)")
+    ap.add_argument("--node-cap", type=float, help="reuse backend option node_cap_perimeter (pixels; 0: no cap)")
     ap.add_argument("--json", help="write per-case rows and the summary here")
     args = ap.parse_args(argv)
     root = Path(args.folder)
@@ -142,6 +149,8 @@ def main(argv: list[str] | None = None) -> int:
         cases = cases[: args.limit]
     kinds = [k for k in args.input.split(",") if k]
     options = {} if args.merge_tolerance is None else {"merge_tolerance": args.merge_tolerance}
+    if args.node_cap is not None:
+        options["node_cap_perimeter"] = args.node_cap
     tasks = [(str(c), k, args.backend, not args.no_potrace, options) for k in kinds for c in cases]
     if args.jobs > 1:
         with ProcessPoolExecutor(args.jobs) as ex:

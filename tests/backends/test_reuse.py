@@ -341,6 +341,43 @@ def test_bitmap_input_falls_back_to_the_fit_vectorizer():
         assert layer.path.node_count > 0
 
 
+def test_with_the_node_cap_on_every_part_no_flattened_part_outnodes_potrace(flat_icon):
+    from semlayer.backends.vectorize import potrace_node_count
+
+    _, icon = flat_icon
+    everything = ReuseVectorizer(node_cap_perimeter=1e9)
+    for layer in icon.layers:
+        path = everything.vectorize(icon.drawing, layer.part)
+        assert path.stats["potrace_nodes"] == potrace_node_count(layer.part.shape)
+        assert path.node_count <= path.stats["potrace_nodes"]
+    off = ReuseVectorizer(node_cap_perimeter=0)
+    assert all(off.vectorize(icon.drawing, layer.part).stats.get("potrace_nodes") is None for layer in icon.layers)
+
+
+def test_the_input_own_curves_are_kept_however_many_nodes_they_take():
+    # A small stroked circle drawn as twelve exact arcs: potrace traces it with fewer
+    # nodes, but the output keeps the input's own curves (the node cap skips them).
+    cx, cy, r, n = 150.0, 160.0, 20.0, 12
+    k = 4.0 / 3.0 * math.tan(math.pi / (2 * n)) * r
+    d = f"M{cx + r:g} {cy:g}"
+    for i in range(n):
+        a, b = 2 * math.pi * i / n, 2 * math.pi * (i + 1) / n
+        c1 = (cx + r * math.cos(a) - k * math.sin(a), cy + r * math.sin(a) + k * math.cos(a))
+        c2 = (cx + r * math.cos(b) + k * math.sin(b), cy + r * math.sin(b) - k * math.cos(b))
+        d += "C%r %r %r %r %r %r" % (*c1, *c2, cx + r * math.cos(b), cy + r * math.sin(b))
+    svg = (
+        '<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 512 512">'
+        f'<path d="{d}Z" fill="#fff" stroke="#000" stroke-width="{STROKE:g}"/></svg>'
+    ).encode()
+    icon = decompose(svg, config=REUSE)
+    (layer,) = icon.layers
+    from semlayer.backends.vectorize import potrace_node_count
+
+    assert potrace_node_count(layer.part.shape) < n
+    assert layer.path.node_count == n and layer.path.stats["exact_input"]
+    assert layer.path.stats["source"] == "input curves"
+
+
 def test_parts_without_outline_fall_back_and_options_are_checked(flat_icon):
     _, icon = flat_icon
     part = icon.layers[0].part
@@ -350,6 +387,8 @@ def test_parts_without_outline_fall_back_and_options_are_checked(flat_icon):
     assert type(registry.create("vectorize", "reuse")).__name__ == "ReuseVectorizer"
     with pytest.raises(ValueError, match="unknown ReuseVectorizer options"):
         ReuseVectorizer(colour="red")
+    with pytest.raises(ValueError, match="node_cap_perimeter"):
+        ReuseVectorizer(node_cap_perimeter=-1)
 
 
 def test_stubs_on_an_outline_are_drawn_by_the_part_they_stick_out_of():

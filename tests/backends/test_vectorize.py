@@ -14,7 +14,15 @@ import pytest
 import skia
 
 from semlayer import registry
-from semlayer.backends.vectorize import FitVectorizer, PotraceVectorizer, potrace_node_count, stroke_fit
+from semlayer.backends.vectorize import (
+    CAP_REFIT_TOLERANCES,
+    FitVectorizer,
+    PotraceVectorizer,
+    boundary_edges,
+    cap_nodes,
+    potrace_node_count,
+    stroke_fit,
+)
 from semlayer.geometry import bezier as bz
 from semlayer.types import AmodalPart, Canvas, Drawing, SourceIcon, VectorPath
 
@@ -419,6 +427,77 @@ def test_potrace_backend_traces_the_shape():
     _, painted = masks(line, open_stroke=True)
     vp = PotraceVectorizer().vectorize(make_drawing(), part(painted, kind="open"))
     assert not vp.closed and "fallback" in vp.stats["backend"]
+
+
+def _circle_in(n: int, cx: float, cy: float, r: float, drawing: Drawing) -> VectorPath:
+    """A circle in user units cut into ``n`` exact arcs (more nodes than it needs)."""
+    k = 4.0 / 3.0 * math.tan(math.pi / (2 * n)) * r
+    segs = []
+    for i in range(n):
+        a, b = 2 * math.pi * i / n, 2 * math.pi * (i + 1) / n
+        p0, p3 = np.array([math.cos(a), math.sin(a)]), np.array([math.cos(b), math.sin(b)])
+        t0, t3 = np.array([-math.sin(a), math.cos(a)]), np.array([-math.sin(b), math.cos(b)])
+        segs.append([cx + r * p0, cx + r * p0 + k * t0, cx + r * p3 - k * t3, cx + r * p3])
+    pix = np.array(segs)
+    pix[:, :, 1] += cy - cx
+    user = drawing.canvas.to_user(pix.reshape(-1, 2)).reshape(pix.shape)
+    return VectorPath((user,), True, {"nodes": n, "source": "input curves", "reused_share": 1.0})
+
+
+def test_boundary_edges_count_the_outline_in_pixels():
+    m = np.zeros((10, 10), bool)
+    m[2:5, 3:8] = True  # 3 x 5: 16 edges
+    m[7, 7] = True  # a lone pixel: 4
+    assert boundary_edges(m) == 20
+    assert boundary_edges(np.ones((3, 3), bool)) == 12  # the frame counts as outside
+    assert boundary_edges(np.zeros((4, 4), bool)) == 0
+
+
+def _polygon_in(n: int, cx: float, cy: float, r: float, drawing: Drawing) -> VectorPath:
+    """A regular ``n``-gon of straight cubics round ``(cx, cy)`` (pixels), in user units."""
+    ang = 2 * math.pi * np.arange(n + 1) / n
+    pts = np.stack([cx + r * np.cos(ang), cy + r * np.sin(ang)], axis=1)
+    pix = np.array([bz.line_cubic(pts[i], pts[i + 1]) for i in range(n)])
+    user = drawing.canvas.to_user(pix.reshape(-1, 2)).reshape(pix.shape)
+    return VectorPath((user,), True, {"nodes": n, "source": "input curves", "reused_share": 1.0})
+
+
+def test_node_cap_redraws_small_parts_with_no_more_nodes_than_potrace():
+    d = make_drawing(scale=0.5, offset=(10.0, 0.0))
+    shape, painted = masks(circle(60.3, 70.6, 14))
+    p = part(painted, shape)
+    budget = potrace_node_count(shape)
+    # Too many arcs: the part's own rings, refitted within the first tolerance, suffice.
+    many = _circle_in(budget + 4, 60.3, 70.6, 14, d)
+    assert iou(render(many, d), painted) > 0.97
+    refit = cap_nodes(d, p, many, max_perimeter=500)
+    check_well_formed(refit)
+    assert refit.node_count <= budget == refit.stats["potrace_nodes"]
+    assert refit.stats["refit_px"] == CAP_REFIT_TOLERANCES[0]
+    assert refit.stats["capped_from"] == {"nodes": budget + 4, "source": "input curves"}
+    assert refit.stats["source"] == "input curves" and refit.stats["reused_share"] == 1.0
+    assert iou(render(refit, d), render(many, d)) > 0.99
+    # Straight sides the refit cannot join: potrace's own outline, in user units.
+    gon = _polygon_in(24, 60.3, 70.6, 14, d)
+    traced = cap_nodes(d, p, gon, max_perimeter=500)
+    check_well_formed(traced)
+    assert traced.node_count == budget == traced.stats["potrace_nodes"]
+    assert traced.stats["source"] == "potrace" and traced.stats["reused_share"] == 0.0
+    assert "refit_px" not in traced.stats
+    assert iou(render(traced, d), painted) > 0.97
+    # A path with no more nodes than potrace's is kept, and told potrace's count.
+    few = _circle_in(4, 60.3, 70.6, 14, d)
+    kept = cap_nodes(d, p, few, max_perimeter=500)
+    assert kept.subpaths[0] is few.subpaths[0] and kept.stats["potrace_nodes"] == budget
+    # Parts over the perimeter limit, open paths, filled paths and parts without a shape
+    # are not traced.
+    assert boundary_edges(shape) > 50
+    assert cap_nodes(d, p, many, max_perimeter=50) is many
+    open_ = VectorPath(many.subpaths, False, many.stats)
+    assert cap_nodes(d, p, open_, max_perimeter=500) is open_
+    filled = VectorPath(many.subpaths, True, many.stats, filled=True)
+    assert cap_nodes(d, p, filled, max_perimeter=500) is filled
+    assert cap_nodes(d, part(painted), many, max_perimeter=500) is many
 
 
 # -- construction -----------------------------------------------------------------------------

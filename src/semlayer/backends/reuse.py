@@ -8,13 +8,23 @@ curves, cut exactly where the contact starts and ends; hidden spans get G1 bridg
 input, parts without outline rings, open strokes and rings that touch no input curve fall
 back to :class:`semlayer.backends.vectorize.FitVectorizer`.
 
+Node cap: a part whose shape mask is small (at most ``node_cap_perimeter`` pixel edges on its
+boundary, default :data:`semlayer.backends.vectorize.NODE_CAP_PERIMETER`) is traced by
+potrace at run time, and if its outline took more nodes than potrace's it is redrawn with no
+more (:func:`semlayer.backends.vectorize.cap_nodes`: its own rings refitted within a
+fraction of a pixel, else potrace's outline). Parts made of the input's own stroked centre
+lines (``exact_input``) keep them: they are the designer's curves.
+
 ``VectorPath.stats`` (also in the ``--json`` report, per part): ``reused_share`` (share of
 the outline's length made of pieces of input curves, 0..1), ``extended_share`` (share made
 of straight input segments extended along themselves to a corner), ``bridges`` (new cubics
 made for hidden spans and corners), ``corners``, ``seam_angle_deg`` (largest tangent turn
 where a bridge meets a reused piece: 0 for G1 bridges), ``nodes``, ``length_px`` (outline
 length in pixels), ``potrace_nodes`` (with ``compare_potrace``, else ``None``), ``source`` and
-``backend`` (``"reuse"``, or ``"reuse (fit fallback)"`` with ``reused_share`` 0).
+``backend`` (``"reuse"``, or ``"reuse (fit fallback)"`` with ``reused_share`` 0),
+``exact_input`` (the outline holds pieces of stroked input curves, kept exactly), and for
+parts the node cap redrew ``capped_from`` (the nodes and source before) with ``refit_px``
+(the refit's tolerance) or ``source`` ``"potrace"`` (then ``reused_share`` 0).
 """
 
 from __future__ import annotations
@@ -24,13 +34,20 @@ from typing import Any
 
 import numpy as np
 
-from semlayer.backends.vectorize import DEFAULT_TOLERANCE, FitVectorizer, _check_part, potrace_node_count
+from semlayer.backends.vectorize import (
+    DEFAULT_TOLERANCE,
+    NODE_CAP_PERIMETER,
+    FitVectorizer,
+    _check_part,
+    cap_nodes,
+    potrace_node_count,
+)
 from semlayer.geometry import bezier as bz
 from semlayer.geometry.curve_reuse import MERGE_TOLERANCE, Candidates, _Grid, _span, reuse_candidates, reuse_ring
 from semlayer.geometry.svg_curves import chains_to_pixels, read_curves
 from semlayer.types import AmodalPart, Drawing, VectorPath
 
-_OPTIONS = ("compare_potrace", "fit_options", "merge_tolerance")
+_OPTIONS = ("compare_potrace", "fit_options", "merge_tolerance", "node_cap_perimeter")
 OPEN_SLACK = 1.5
 """Pixels beyond half the stroke width within which an open part's ink counts as drawn ..."""
 OPEN_MISS_SHARE = 0.15
@@ -53,7 +70,7 @@ class ReuseVectorizer:
     (dict passed to the :class:`FitVectorizer` fallback), ``merge_tolerance`` (pixels, for
     flattened input: how far merged stroke-side cubics may stray from the input's segments,
     default :data:`semlayer.geometry.curve_reuse.MERGE_TOLERANCE`; 0 keeps every input
-    segment).
+    segment), ``node_cap_perimeter`` (pixel edges; 0 turns the node cap off).
     """
 
     def __init__(self, tolerance: float = DEFAULT_TOLERANCE, **options: Any) -> None:
@@ -68,6 +85,10 @@ class ReuseVectorizer:
         if not (isinstance(merge, (int, float)) and math.isfinite(merge) and merge >= 0):
             raise ValueError(f"merge_tolerance must be a number of pixels >= 0, got {merge!r}")
         self.merge_tolerance = float(merge)
+        cap = options.get("node_cap_perimeter", NODE_CAP_PERIMETER)
+        if not (isinstance(cap, (int, float)) and math.isfinite(cap) and cap >= 0):
+            raise ValueError(f"node_cap_perimeter must be a number of pixels >= 0, got {cap!r}")
+        self.node_cap_perimeter = float(cap)
         self._fit = FitVectorizer(tolerance, **fit_options)
         self._cache: tuple[Drawing, Candidates] | None = None
 
@@ -75,6 +96,12 @@ class ReuseVectorizer:
     def vectorize(self, drawing: Drawing, part: AmodalPart) -> VectorPath:
         """The part's shape outline (the stroke centre line) in user units."""
         _check_part(drawing, part)
+        path = self._vectorize(drawing, part)
+        if self.node_cap_perimeter > 0 and not path.stats.get("exact_input"):
+            path = cap_nodes(drawing, part, path, max_perimeter=self.node_cap_perimeter)
+        return path
+
+    def _vectorize(self, drawing: Drawing, part: AmodalPart) -> VectorPath:
         cand = self._candidates(drawing)
         if cand is None or len(cand) == 0:
             return self._fallback(drawing, part, "no input curves")
@@ -88,6 +115,7 @@ class ReuseVectorizer:
         reused_len = extended_len = total_len = 0.0
         bridges = corners = fitted = 0
         seam = 0.0
+        exact = False
         for poly in part.outline:
             ring = np.asarray(poly, dtype=np.float64)
             if len(ring) > 3 and np.allclose(ring[0], ring[-1]):
@@ -108,6 +136,7 @@ class ReuseVectorizer:
                 total_len += length
                 continue
             rings.append(res.curves)
+            exact |= any(cand.offsets[p[0]] == 0.0 for p in res.pieces)
             reused_len += res.reused_length
             extended_len += res.extended_length
             total_len += res.total_length
@@ -132,6 +161,7 @@ class ReuseVectorizer:
             "nodes": int(sum(len(r) for r in user)),
             "subpaths": len(user),
             "potrace_nodes": potrace_node_count(part.shape) if self.compare_potrace and part.shape is not None else None,
+            "exact_input": exact,
         }
         return VectorPath(subpaths=user, closed=True, stats=stats)
 
@@ -218,6 +248,7 @@ class ReuseVectorizer:
             "nodes": int(sum(len(pc) for pc in user)),
             "subpaths": len(user),
             "potrace_nodes": None,
+            "exact_input": True,
         }
         return VectorPath(subpaths=user, closed=False, stats=stats)
 

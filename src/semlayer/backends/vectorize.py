@@ -786,6 +786,109 @@ def potrace_node_count(mask: np.ndarray) -> int:
     return int(sum(len(c) for c in _potrace_chains(mask)))
 
 
+NODE_CAP_PERIMETER = 500.0
+"""Parts whose shape mask has at most this many pixel edges on its boundary are traced by
+potrace at run time and redrawn with no more nodes than potrace's when they had more (see
+:func:`cap_nodes`); 0 turns the cap off. Chosen on ``cache/train6`` (SVG input, 370 cases,
+``benchmarks/curve_reuse.py --node-cap``; parts with at most potrace's nodes / fidelity /
+median vectorize time per icon, 2 jobs on 2 cores):
+
+=====================  ==========  =========  =========
+cap                    parts       fidelity   vectorize
+=====================  ==========  =========  =========
+off                    86.9 %      97.47 %    88 ms
+300                    92.0 %      97.38 %    99 ms
+500                    94.7 %      97.30 %    125 ms
+800                    95.8 %      97.25 %    150 ms
+500, refit first       94.8 %      97.38 %    125 ms
+=====================  ==========  =========  =========
+
+(the first four give every capped part potrace's outline; the last is the default, with
+:data:`CAP_REFIT_TOLERANCES`). On ``cache/tune`` as PNG input the default takes parts at
+or under potrace from 95.1 % to 97.7 % for 96.88 -> 96.86 % fidelity. potrace's time
+grows with the outline: past 500 edges each part costs more than it is likely to save."""
+
+CAP_REFIT_TOLERANCES: tuple[float, ...] = (0.25, 0.5)
+"""Before it gives a part potrace's outline, :func:`cap_nodes` redraws the part's own rings
+with the fewest cubics within each of these distances (pixels) in turn
+(:func:`semlayer.geometry.curve_reuse.refit_chains`), and keeps the first that needs no more
+nodes than potrace."""
+
+
+def boundary_edges(mask: np.ndarray) -> int:
+    """Pixel edges between a ``True`` and a ``False`` pixel of a bool mask (outside counts
+    ``False``): the length of its outline in pixels, as potrace walks it.
+
+    >>> m = np.zeros((6, 6), bool); m[1:4, 1:3] = True
+    >>> boundary_edges(m)
+    10
+    """
+    m = np.pad(np.asarray(mask, dtype=bool), 1)
+    return int(np.count_nonzero(m[1:] != m[:-1]) + np.count_nonzero(m[:, 1:] != m[:, :-1]))
+
+
+def cap_nodes(drawing: Drawing, part: AmodalPart, path: VectorPath, *, max_perimeter: float) -> VectorPath:
+    """``path`` redrawn with at most the nodes potrace takes for the part's shape mask.
+
+    Applies to closed, stroked paths of parts whose ``shape`` boundary has at most
+    ``max_perimeter`` pixel edges (:func:`boundary_edges`); potrace's time grows with the
+    outline, and small parts are where a few bridges or a cap cut into arcs cost more nodes
+    than potrace's loose fit needs. A path with no more nodes than potrace's comes back
+    as it was (with ``potrace_nodes`` in its stats). Otherwise its own rings are refitted
+    within each of :data:`CAP_REFIT_TOLERANCES` in turn (the first that needs no more nodes
+    is kept, ``refit_px`` in the stats; the outline still follows the curves it came from);
+    failing that, potrace's outline is returned (``source`` ``"potrace"``, ``reused_share``
+    0). Either way ``capped_from`` holds the original's node count and source.
+    """
+    shape = part.shape
+    if path.filled or not path.closed or shape is None or not shape.any():
+        return path
+    if boundary_edges(shape) > max_perimeter:
+        return path
+    rows = np.flatnonzero(shape.any(axis=1))
+    cols = np.flatnonzero(shape.any(axis=0))
+    y0, x0 = max(int(rows[0]) - 2, 0), max(int(cols[0]) - 2, 0)
+    crop = shape[y0 : int(rows[-1]) + 3, x0 : int(cols[-1]) + 3]
+    chains = _potrace_chains(crop)
+    nodes = int(sum(len(c) for c in chains))
+    if not chains or path.node_count <= nodes:
+        return path if path.stats.get("potrace_nodes") is not None else VectorPath(
+            path.subpaths, path.closed, {**path.stats, "potrace_nodes": nodes}, path.filled, path.open_subpaths
+        )
+    if CAP_REFIT_TOLERANCES and not path.open_subpaths:
+        from semlayer.geometry.curve_reuse import refit_chains
+
+        rings = [drawing.canvas.to_pixels(r.reshape(-1, 2)).reshape(r.shape) for r in path.subpaths]
+        for tol in CAP_REFIT_TOLERANCES:
+            refits = refit_chains(rings, [True] * len(rings), tolerance=tol)
+            if sum(len(c) for c, _ in refits) <= nodes:
+                user = tuple(_to_user(c, drawing, np.zeros(2)) for c, _ in refits)
+                stats = {
+                    **path.stats,
+                    "capped_from": {"nodes": path.node_count, "source": path.stats.get("source")},
+                    "refit_px": tol,
+                    "nodes": int(sum(len(c) for c in user)),
+                    "potrace_nodes": nodes,
+                }
+                return VectorPath(subpaths=user, closed=True, stats=stats)
+    user = tuple(_to_user(c, drawing, np.array([x0, y0], dtype=np.float64)) for c in chains)
+    stats = {
+        **path.stats,
+        "backend": f"{path.stats.get('backend', 'fit')} (potrace: fewer nodes)",
+        "source": "potrace",
+        "capped_from": {"nodes": path.node_count, "source": path.stats.get("source")},
+        "reused_share": 0.0,
+        "extended_share": 0.0,
+        "bridges": 0,
+        "corners": 0,
+        "seam_angle_deg": 0.0,
+        "nodes": nodes,
+        "potrace_nodes": nodes,
+        "subpaths": len(user),
+    }
+    return VectorPath(subpaths=user, closed=True, stats=stats)
+
+
 class PotraceVectorizer:
     """potrace on the part's shape mask (``potracecffi`` if importable, else ``potracer``).
 

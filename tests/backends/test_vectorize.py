@@ -489,10 +489,11 @@ def test_node_cap_redraws_small_parts_with_no_more_nodes_than_potrace():
     few = _circle_in(4, 60.3, 70.6, 14, d)
     kept = cap_nodes(d, p, few, max_perimeter=500)
     assert kept.subpaths[0] is few.subpaths[0] and kept.stats["potrace_nodes"] == budget
-    # Parts over the perimeter limit, open paths, filled paths and parts without a shape
-    # are not traced.
+    # Parts over the perimeter limit are traced only when their paths are dense; open
+    # paths, filled paths and parts without a shape are not traced.
     assert boundary_edges(shape) > 50
-    assert cap_nodes(d, p, many, max_perimeter=50) is many
+    assert cap_nodes(d, p, many, max_perimeter=50).node_count <= budget  # 10 nodes on ~110 edges
+    assert cap_nodes(d, p, many, max_perimeter=50, min_density=0.5) is many
     open_ = VectorPath(many.subpaths, False, many.stats)
     assert cap_nodes(d, p, open_, max_perimeter=500) is open_
     filled = VectorPath(many.subpaths, True, many.stats, filled=True)

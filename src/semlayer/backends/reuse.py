@@ -9,7 +9,8 @@ input, parts without outline rings, open strokes and rings that touch no input c
 back to :class:`semlayer.backends.vectorize.FitVectorizer`.
 
 Node cap: a part whose shape mask is small (at most ``node_cap_perimeter`` pixel edges on its
-boundary, default :data:`semlayer.backends.vectorize.NODE_CAP_PERIMETER`) is traced by
+boundary, default :data:`semlayer.backends.vectorize.NODE_CAP_PERIMETER`), or whose path is
+dense in nodes (:data:`semlayer.backends.vectorize.NODE_CAP_DENSITY`), is traced by
 potrace at run time, and if its outline took more nodes than potrace's it is redrawn with no
 more (:func:`semlayer.backends.vectorize.cap_nodes`: its own rings refitted within a
 fraction of a pixel, else potrace's outline). Parts made of the input's own stroked centre

@@ -808,6 +808,13 @@ off                    86.9 %      97.47 %    88 ms
 or under potrace from 95.1 % to 97.7 % for 96.88 -> 96.86 % fidelity. potrace's time
 grows with the outline: past 500 edges each part costs more than it is likely to save."""
 
+NODE_CAP_DENSITY = 0.02
+"""Larger parts are traced too when their path has at least this many nodes per boundary
+edge of the shape mask (potrace's outlines, on ``cache/train6``, have about 0.01: a part
+twice as dense is likely to need more than potrace). On ``cache/train6`` (same columns as
+for :data:`NODE_CAP_PERIMETER`, with the refit first): off 94.8 % / 97.38 % / 125 ms, 0.02
+95.9 % / 97.35 % / 140 ms, 0.015 96.9 % / 97.31 % / 162 ms."""
+
 CAP_REFIT_TOLERANCES: tuple[float, ...] = (0.25, 0.5)
 """Before it gives a part potrace's outline, :func:`cap_nodes` redraws the part's own rings
 with the fewest cubics within each of these distances (pixels) in turn
@@ -827,13 +834,21 @@ def boundary_edges(mask: np.ndarray) -> int:
     return int(np.count_nonzero(m[1:] != m[:-1]) + np.count_nonzero(m[:, 1:] != m[:, :-1]))
 
 
-def cap_nodes(drawing: Drawing, part: AmodalPart, path: VectorPath, *, max_perimeter: float) -> VectorPath:
+def cap_nodes(
+    drawing: Drawing,
+    part: AmodalPart,
+    path: VectorPath,
+    *,
+    max_perimeter: float,
+    min_density: float = NODE_CAP_DENSITY,
+) -> VectorPath:
     """``path`` redrawn with at most the nodes potrace takes for the part's shape mask.
 
     Applies to closed, stroked paths of parts whose ``shape`` boundary has at most
-    ``max_perimeter`` pixel edges (:func:`boundary_edges`); potrace's time grows with the
-    outline, and small parts are where a few bridges or a cap cut into arcs cost more nodes
-    than potrace's loose fit needs. A path with no more nodes than potrace's comes back
+    ``max_perimeter`` pixel edges (:func:`boundary_edges`), or more but with at least
+    ``min_density`` nodes per edge; potrace's time grows with the outline, and small parts
+    are where a few bridges or a cap cut into arcs cost more nodes than potrace's loose fit
+    needs. A path with no more nodes than potrace's comes back
     as it was (with ``potrace_nodes`` in its stats). Otherwise its own rings are refitted
     within each of :data:`CAP_REFIT_TOLERANCES` in turn (the first that needs no more nodes
     is kept, ``refit_px`` in the stats; the outline still follows the curves it came from);
@@ -843,7 +858,8 @@ def cap_nodes(drawing: Drawing, part: AmodalPart, path: VectorPath, *, max_perim
     shape = part.shape
     if path.filled or not path.closed or shape is None or not shape.any():
         return path
-    if boundary_edges(shape) > max_perimeter:
+    edges = boundary_edges(shape)
+    if edges > max_perimeter and path.node_count < min_density * edges:
         return path
     rows = np.flatnonzero(shape.any(axis=1))
     cols = np.flatnonzero(shape.any(axis=0))

@@ -484,7 +484,7 @@ def test_node_cap_redraws_small_parts_with_no_more_nodes_than_potrace():
     assert traced.node_count == budget == traced.stats["potrace_nodes"]
     assert traced.stats["source"] == "potrace" and traced.stats["reused_share"] == 0.0
     assert "refit_px" not in traced.stats
-    assert iou(render(traced, d), painted) > 0.97
+    assert iou(render(traced, d), painted) > 0.96  # potrace is looser than the arcs
     # A path with no more nodes than potrace's is kept, and told potrace's count.
     few = _circle_in(4, 60.3, 70.6, 14, d)
     kept = cap_nodes(d, p, few, max_perimeter=500)

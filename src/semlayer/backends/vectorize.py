@@ -861,11 +861,12 @@ def cap_nodes(
     edges = boundary_edges(shape)
     if edges > max_perimeter and path.node_count < min_density * edges:
         return path
+    # Cropped below and to the right only: potracer's choices between near-equal fits
+    # depend on the absolute coordinates (rounding), so a crop that moved the shape would
+    # not always give the count of potrace on the whole mask (3 of 48 small dev parts).
     rows = np.flatnonzero(shape.any(axis=1))
     cols = np.flatnonzero(shape.any(axis=0))
-    y0, x0 = max(int(rows[0]) - 2, 0), max(int(cols[0]) - 2, 0)
-    crop = shape[y0 : int(rows[-1]) + 3, x0 : int(cols[-1]) + 3]
-    chains = _potrace_chains(crop)
+    chains = _potrace_chains(shape[: int(rows[-1]) + 3, : int(cols[-1]) + 3])
     nodes = int(sum(len(c) for c in chains))
     if not chains or path.node_count <= nodes:
         return path if path.stats.get("potrace_nodes") is not None else VectorPath(
@@ -887,7 +888,7 @@ def cap_nodes(
                     "potrace_nodes": nodes,
                 }
                 return VectorPath(subpaths=user, closed=True, stats=stats)
-    user = tuple(_to_user(c, drawing, np.array([x0, y0], dtype=np.float64)) for c in chains)
+    user = tuple(_to_user(c, drawing, np.zeros(2)) for c in chains)
     stats = {
         **path.stats,
         "backend": f"{path.stats.get('backend', 'fit')} (potrace: fewer nodes)",

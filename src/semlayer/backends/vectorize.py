@@ -803,10 +803,12 @@ off                    86.9 %      97.47 %    88 ms
 500, refit first       94.8 %      97.38 %    125 ms
 =====================  ==========  =========  =========
 
-(the first four give every capped part potrace's outline; the last is the default, with
-:data:`CAP_REFIT_TOLERANCES`). On ``cache/tune`` as PNG input the default takes parts at
-or under potrace from 95.1 % to 97.7 % for 96.88 -> 96.86 % fidelity. potrace's time
-grows with the outline: past 500 edges each part costs more than it is likely to save."""
+(the first four give every capped part potrace's outline; the last refits first, with
+:data:`CAP_REFIT_TOLERANCES`). potrace's time grows with the outline: past 500 edges each
+part costs more than it is likely to save, unless its path is dense in nodes
+(:data:`NODE_CAP_DENSITY`). The default (both) on ``cache/train6``: 96.0 % of the parts at
+or under potrace, fidelity 97.35 %; on ``cache/tune`` as PNG input 95.1 % -> 98.1 % of the
+parts, fidelity 96.88 -> 96.86 %."""
 
 NODE_CAP_DENSITY = 0.02
 """Larger parts are traced too when their path has at least this many nodes per boundary

@@ -13,6 +13,10 @@ vectorize backend) runs on ``input.svg`` and on ``input.png``. Printed per input
   pipeline): totals, and the share of parts with at most potrace's nodes; how many parts the
   run-time node cap (:func:`semlayer.backends.vectorize.cap_nodes`) redrew, refitted
   (``parts_capped_refit``) or as potrace draws them (``parts_capped_potrace``);
+  ``parts_over_potrace`` counts the parts with more nodes than potrace's, and
+  ``parts_over_potrace_by_undrawn_rings`` those of them that are over only by the rings that
+  draw a piece of undrawn ink (a stub on an outline, ``undrawn_nodes`` in the rows): ink
+  outside the part's shape mask, which potrace's outline of that mask leaves undrawn;
 - fidelity: IoU of the dark pixels (coverage >= 0.5) of the output rendered at 512 px
   (:func:`semlayer.stages.rasterize.render_svg` on :func:`make_canvas`) and of ``input.png``;
 - the vectorize stage's time per icon (median and mean) and the whole pipeline's.
@@ -80,6 +84,7 @@ def _run(task: tuple) -> dict:
                 "source": st.get("source"),
                 "capped_from": (st.get("capped_from") or {}).get("nodes"),
                 "refit_px": st.get("refit_px"),
+                "undrawn_nodes": int(st.get("undrawn_nodes", 0)),
             }
         )
     return {
@@ -125,6 +130,10 @@ def _summary(rows: list[dict], kind: str) -> dict:
         "nodes_median": statistics.median(n for n, _ in paired) if paired else None,
         "potrace_nodes_median": statistics.median(m for _, m in paired) if paired else None,
         "parts_nodes_le_potrace": (sum(n <= m for n, m in paired) / len(paired)) if paired else None,
+        "parts_over_potrace": sum(n > m for n, m in paired),
+        "parts_over_potrace_by_undrawn_rings": sum(
+            p["nodes"] > p["potrace"] >= p["nodes"] - p.get("undrawn_nodes", 0) for p in parts if p["potrace"] is not None
+        ),
         "parts_capped_refit": sum(p.get("capped_from") is not None and p.get("refit_px") is not None for p in parts),
         "parts_capped_potrace": sum(p.get("capped_from") is not None and p.get("refit_px") is None for p in parts),
     }

@@ -48,6 +48,9 @@ def test_a_stub_sticking_out_of_an_upper_part_is_drawn_by_that_part():
     assert len(out) == 2
     square = max(out, key=lambda layer: layer.order)
     assert square.path.stats.get("undrawn_rings") == 1
+    # the stub's nodes are counted apart too (the node figures compare the rest with potrace)
+    before = max(icon.layers, key=lambda layer: layer.order).path.node_count
+    assert square.path.stats["undrawn_nodes"] == square.path.node_count - before > 0
     assert not min(out, key=lambda layer: layer.order).path.stats.get("undrawn_rings")
     # the stub is a straight stroke: written once, open, not forth and back
     assert square.path.open_subpaths == (len(square.path.subpaths) - 1,)

@@ -199,7 +199,8 @@ def _undrawn_ink_layers(drawing, layers: tuple[Layer, ...], vectorizer) -> tuple
     (:data:`UNDRAWN_OVERPAINT`): the tip of a small star whose face came out blunt belongs
     to the star, though segmentation gave its ink to the field around it. Else it goes to
     the part whose visible region holds most of it (a tooth of a gear, a stub on an
-    outline); a piece no part holds becomes a part of its own, on top."""
+    outline); a piece no part holds becomes a part of its own, on top. The owner's path
+    stats count what was added: ``undrawn_rings`` (subpaths) and ``undrawn_nodes``."""
     import numpy as np
     from scipy import ndimage
 
@@ -275,6 +276,7 @@ def _undrawn_ink_layers(drawing, layers: tuple[Layer, ...], vectorizer) -> tuple
             stats = dict(owner.path.stats)
             stats["undrawn_rings"] = stats.get("undrawn_rings", 0) + len(ring.subpaths)
             stats["nodes"] = stats.get("nodes", 0) + ring.node_count
+            stats["undrawn_nodes"] = stats.get("undrawn_nodes", 0) + ring.node_count
             shift = len(owner.path.subpaths)
             path = VectorPath(
                 subpaths=owner.path.subpaths + ring.subpaths, closed=owner.path.closed, stats=stats,

@@ -345,13 +345,18 @@ def test_with_the_node_cap_on_every_part_no_flattened_part_outnodes_potrace(flat
     from semlayer.backends.vectorize import potrace_node_count
 
     _, icon = flat_icon
-    everything = ReuseVectorizer(node_cap_perimeter=1e9)
+    for layer in icon.layers:  # the default caps every part, whatever its size
+        assert layer.path.stats["potrace_nodes"] == potrace_node_count(layer.part.shape)
+        assert layer.path.node_count - layer.path.stats.get("undrawn_nodes", 0) <= layer.path.stats["potrace_nodes"]
+    everything = ReuseVectorizer(node_cap_perimeter=math.inf)
     for layer in icon.layers:
         path = everything.vectorize(icon.drawing, layer.part)
         assert path.stats["potrace_nodes"] == potrace_node_count(layer.part.shape)
         assert path.node_count <= path.stats["potrace_nodes"]
     off = ReuseVectorizer(node_cap_perimeter=0)
     assert all(off.vectorize(icon.drawing, layer.part).stats.get("potrace_nodes") is None for layer in icon.layers)
+    small = ReuseVectorizer(node_cap_perimeter=10)  # a limit below every part's outline, and no dense path
+    assert all(small.vectorize(icon.drawing, layer.part).stats.get("potrace_nodes") is None for layer in icon.layers)
 
 
 def test_the_input_own_curves_are_kept_however_many_nodes_they_take():
@@ -389,6 +394,8 @@ def test_parts_without_outline_fall_back_and_options_are_checked(flat_icon):
         ReuseVectorizer(colour="red")
     with pytest.raises(ValueError, match="node_cap_perimeter"):
         ReuseVectorizer(node_cap_perimeter=-1)
+    with pytest.raises(ValueError, match="node_cap_perimeter"):
+        ReuseVectorizer(node_cap_perimeter=math.nan)
 
 
 def test_stubs_on_an_outline_are_drawn_by_the_part_they_stick_out_of():

@@ -494,6 +494,8 @@ def test_node_cap_redraws_small_parts_with_no_more_nodes_than_potrace():
     assert boundary_edges(shape) > 50
     assert cap_nodes(d, p, many, max_perimeter=50).node_count <= budget  # 10 nodes on ~110 edges
     assert cap_nodes(d, p, many, max_perimeter=50, min_density=0.5) is many
+    # With no limit (the default), every part is traced, however sparse its path.
+    assert cap_nodes(d, p, many, max_perimeter=math.inf, min_density=0.5).node_count <= budget
     open_ = VectorPath(many.subpaths, False, many.stats)
     assert cap_nodes(d, p, open_, max_perimeter=500) is open_
     filled = VectorPath(many.subpaths, True, many.stats, filled=True)

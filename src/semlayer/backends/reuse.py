@@ -8,13 +8,15 @@ curves, cut exactly where the contact starts and ends; hidden spans get G1 bridg
 input, parts without outline rings, open strokes and rings that touch no input curve fall
 back to :class:`semlayer.backends.vectorize.FitVectorizer`.
 
-Node cap: a part whose shape mask is small (at most ``node_cap_perimeter`` pixel edges on its
-boundary, default :data:`semlayer.backends.vectorize.NODE_CAP_PERIMETER`), or whose path is
-dense in nodes (:data:`semlayer.backends.vectorize.NODE_CAP_DENSITY`), is traced by
-potrace at run time, and if its outline took more nodes than potrace's it is redrawn with no
-more (:func:`semlayer.backends.vectorize.cap_nodes`: its own rings refitted within a
-fraction of a pixel, else potrace's outline). Parts made of the input's own stroked centre
-lines (``exact_input``) keep them: they are the designer's curves.
+Node cap: every closed part's shape mask is traced by potrace at run time
+(:mod:`semlayer.backends.fastpotrace`: potracer's result, in less than half its time), and
+if the part's outline took more nodes than potrace's it is redrawn with no more
+(:func:`semlayer.backends.vectorize.cap_nodes`: its own rings refitted within at most a
+pixel, else potrace's outline). ``node_cap_perimeter`` limits the cap to parts whose shape
+has at most that many pixel edges on its boundary (or whose path is dense in nodes,
+:data:`semlayer.backends.vectorize.NODE_CAP_DENSITY`), for speed; 0 turns it off. Parts
+made of the input's own stroked centre lines (``exact_input``) keep them: they are the
+designer's curves.
 
 ``VectorPath.stats`` (also in the ``--json`` report, per part): ``reused_share`` (share of
 the outline's length made of pieces of input curves, 0..1), ``extended_share`` (share made
@@ -71,7 +73,7 @@ class ReuseVectorizer:
     (dict passed to the :class:`FitVectorizer` fallback), ``merge_tolerance`` (pixels, for
     flattened input: how far merged stroke-side cubics may stray from the input's segments,
     default :data:`semlayer.geometry.curve_reuse.MERGE_TOLERANCE`; 0 keeps every input
-    segment), ``node_cap_perimeter`` (pixel edges; 0 turns the node cap off).
+    segment), ``node_cap_perimeter`` (pixel edges; default every part; 0 turns the node cap off).
     """
 
     def __init__(self, tolerance: float = DEFAULT_TOLERANCE, **options: Any) -> None:
@@ -87,8 +89,8 @@ class ReuseVectorizer:
             raise ValueError(f"merge_tolerance must be a number of pixels >= 0, got {merge!r}")
         self.merge_tolerance = float(merge)
         cap = options.get("node_cap_perimeter", NODE_CAP_PERIMETER)
-        if not (isinstance(cap, (int, float)) and math.isfinite(cap) and cap >= 0):
-            raise ValueError(f"node_cap_perimeter must be a number of pixels >= 0, got {cap!r}")
+        if not (isinstance(cap, (int, float)) and not math.isnan(cap) and cap >= 0):
+            raise ValueError(f"node_cap_perimeter must be a number of pixels >= 0 (inf: every part), got {cap!r}")
         self.node_cap_perimeter = float(cap)
         self._fit = FitVectorizer(tolerance, **fit_options)
         self._cache: tuple[Drawing, Candidates] | None = None

@@ -748,9 +748,9 @@ def _potrace_chains(mask: np.ndarray) -> list[np.ndarray]:
             if segs:
                 chains.append(np.array(segs))
     else:
-        import potrace  # the pure-Python potracer inverts its input: give it the complement
+        from semlayer.backends.fastpotrace import trace  # potracer's result, faster
 
-        for curve in potrace.Bitmap(~m).trace():
+        for curve in trace(m):
             sp = curve.start_point
             cur = np.array([sp.x, sp.y], dtype=np.float64)
             segs = []
@@ -786,42 +786,49 @@ def potrace_node_count(mask: np.ndarray) -> int:
     return int(sum(len(c) for c in _potrace_chains(mask)))
 
 
-NODE_CAP_PERIMETER = 500.0
+NODE_CAP_PERIMETER = math.inf
 """Parts whose shape mask has at most this many pixel edges on its boundary are traced by
 potrace at run time and redrawn with no more nodes than potrace's when they had more (see
-:func:`cap_nodes`); 0 turns the cap off. Chosen on ``cache/train6`` (SVG input, 370 cases,
-``benchmarks/curve_reuse.py --node-cap``; parts with at most potrace's nodes / fidelity /
-median vectorize time per icon, 2 jobs on 2 cores):
+:func:`cap_nodes`); the default traces every part, 0 turns the cap off. On
+``cache/train6`` (SVG input, 370 cases, ``benchmarks/curve_reuse.py --node-cap``; parts with
+at most potrace's nodes / fidelity / median vectorize time per icon, 2 jobs on 2 cores):
 
-=====================  ==========  =========  =========
-cap                    parts       fidelity   vectorize
-=====================  ==========  =========  =========
-off                    86.9 %      97.47 %    88 ms
-300                    92.0 %      97.38 %    99 ms
-500                    94.7 %      97.30 %    125 ms
-800                    95.8 %      97.25 %    150 ms
-500, refit first       94.8 %      97.38 %    125 ms
-=====================  ==========  =========  =========
+==============================================  ==========  =========  =========
+cap                                             parts       fidelity   vectorize
+==============================================  ==========  =========  =========
+off                                             86.9 %      97.47 %    88 ms
+300, potrace's outline                          92.0 %      97.38 %    99 ms
+500, potrace's outline                          94.7 %      97.30 %    125 ms
+800, potrace's outline                          95.8 %      97.25 %    150 ms
+500, refit first                                94.8 %      97.38 %    125 ms
+500 or dense (0.02), refit first                96.0 %      97.35 %    140 ms
+every part, refit 0.25 / 0.5, potracer          98.7 %      97.21 %    311 ms
+every part, refit 0.25 / 0.5                    98.7 %      97.21 %    212 ms
+every part, refit 0.25 / 0.5 / 1 (default)      98.8 %      97.23 %    186 ms
+==============================================  ==========  =========  =========
 
-(the first four give every capped part potrace's outline; the last refits first, with
-:data:`CAP_REFIT_TOLERANCES`). potrace's time grows with the outline: past 500 edges each
-part costs more than it is likely to save, unless its path is dense in nodes
-(:data:`NODE_CAP_DENSITY`). The default (both) on ``cache/train6``: 96.0 % of the parts at
-or under potrace, fidelity 97.35 %; on ``cache/tune`` as PNG input 95.1 % -> 98.1 % of the
-parts, fidelity 96.88 -> 96.86 %."""
+All but the first six rows and the "potracer" row trace with
+:mod:`semlayer.backends.fastpotrace` (potracer's result in less than half its time; the
+last row also with its faster polygon search). Under the default, the 33 of 2,723 parts
+still over potrace's count are over only by the rings that draw pieces of undrawn ink
+(:func:`semlayer.pipeline._undrawn_ink_layers`, ``undrawn_nodes`` in the stats): ink
+outside the part's shape mask, which potrace's outline of that mask leaves undrawn."""
 
 NODE_CAP_DENSITY = 0.02
-"""Larger parts are traced too when their path has at least this many nodes per boundary
-edge of the shape mask (potrace's outlines, on ``cache/train6``, have about 0.01: a part
-twice as dense is likely to need more than potrace). On ``cache/train6`` (same columns as
-for :data:`NODE_CAP_PERIMETER`, with the refit first): off 94.8 % / 97.38 % / 125 ms, 0.02
-95.9 % / 97.35 % / 140 ms, 0.015 96.9 % / 97.31 % / 162 ms."""
+"""With a finite ``max_perimeter``, larger parts are traced too when their path has at
+least this many nodes per boundary edge of the shape mask (potrace's outlines, on
+``cache/train6``, have about 0.01: a part twice as dense is likely to need more than
+potrace). On ``cache/train6`` (same columns as for :data:`NODE_CAP_PERIMETER`, limit 500,
+refit first): off 94.8 % / 97.38 % / 125 ms, 0.02 95.9 % / 97.35 % / 140 ms, 0.015 96.9 % /
+97.31 % / 162 ms."""
 
-CAP_REFIT_TOLERANCES: tuple[float, ...] = (0.25, 0.5)
+CAP_REFIT_TOLERANCES: tuple[float, ...] = (0.25, 0.5, 1.0)
 """Before it gives a part potrace's outline, :func:`cap_nodes` redraws the part's own rings
 with the fewest cubics within each of these distances (pixels) in turn
 (:func:`semlayer.geometry.curve_reuse.refit_chains`), and keeps the first that needs no more
-nodes than potrace."""
+nodes than potrace. With every part capped, adding 1 px left 138 parts of ``cache/train6``
+drawn as potrace draws them instead of 163, for a slightly better fit (see
+:data:`NODE_CAP_PERIMETER`)."""
 
 
 def boundary_edges(mask: np.ndarray) -> int:
@@ -847,10 +854,9 @@ def cap_nodes(
     """``path`` redrawn with at most the nodes potrace takes for the part's shape mask.
 
     Applies to closed, stroked paths of parts whose ``shape`` boundary has at most
-    ``max_perimeter`` pixel edges (:func:`boundary_edges`), or more but with at least
-    ``min_density`` nodes per edge; potrace's time grows with the outline, and small parts
-    are where a few bridges or a cap cut into arcs cost more nodes than potrace's loose fit
-    needs. A path with no more nodes than potrace's comes back
+    ``max_perimeter`` pixel edges (:func:`boundary_edges`; ``math.inf``: every part), or more
+    but with at least ``min_density`` nodes per edge (potrace's time grows with the outline).
+    A path with no more nodes than potrace's comes back
     as it was (with ``potrace_nodes`` in its stats). Otherwise its own rings are refitted
     within each of :data:`CAP_REFIT_TOLERANCES` in turn (the first that needs no more nodes
     is kept, ``refit_px`` in the stats; the outline still follows the curves it came from);
@@ -860,15 +866,11 @@ def cap_nodes(
     shape = part.shape
     if path.filled or not path.closed or shape is None or not shape.any():
         return path
-    edges = boundary_edges(shape)
-    if edges > max_perimeter and path.node_count < min_density * edges:
-        return path
-    # Cropped below and to the right only: potracer's choices between near-equal fits
-    # depend on the absolute coordinates (rounding), so a crop that moved the shape would
-    # not always give the count of potrace on the whole mask (3 of 48 small dev parts).
-    rows = np.flatnonzero(shape.any(axis=1))
-    cols = np.flatnonzero(shape.any(axis=0))
-    chains = _potrace_chains(shape[: int(rows[-1]) + 3, : int(cols[-1]) + 3])
+    if math.isfinite(max_perimeter):
+        edges = boundary_edges(shape)
+        if edges > max_perimeter and path.node_count < min_density * edges:
+            return path
+    chains = _potrace_chains(shape)
     nodes = int(sum(len(c) for c in chains))
     if not chains or path.node_count <= nodes:
         return path if path.stats.get("potrace_nodes") is not None else VectorPath(

@@ -1,0 +1,328 @@
+"""potrace's result on a part's mask, computed faster than by ``potracer`` alone.
+
+The pure-Python ``potracer`` (potrace's algorithm, line by line) spends most of its time on
+a part's mask in two places: searching the whole canvas for the next path to trace, and
+``calc_lon`` (for each point of a path, the farthest point it sees along a straight line),
+a loop per point in Python. Here:
+
+- the mask is cropped to the part with a margin wide enough that every neighbourhood
+  potrace looks at (the turn policy's majority test reaches four pixels out) reads the same
+  pixels as on the whole canvas, and the path points are shifted back, so every later stage
+  sees the absolute coordinates it would (its choices between near-equal fits depend on
+  them, through rounding);
+- ``calc_lon`` runs for all points of a path at once, in numpy, integer for integer the
+  same computation (:func:`calc_lon`);
+- every other stage is ``potracer``'s own function.
+
+The result is ``potracer``'s, curve for curve (checked against ``potrace.Bitmap.trace``
+on the shape masks of the dev benchmark and the training cases, see the tests). If the
+installed ``potracer`` lacks the functions used here, :func:`trace` falls back to
+``potrace.Bitmap(~mask).trace()``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+MARGIN = 6
+"""Pixels kept round the mask's ink when cropping: potrace's turn policy reads up to four
+pixels beyond a path point, and a read outside the array counts otherwise than a read of a
+blank pixel, so the crop must keep every read inside it."""
+
+_STAGES = ("bm_to_pathlist", "_calc_sums", "_adjust_vertices", "reverse", "_smooth", "_opticurve")
+
+
+def _core():
+    """potracer's module with the stage functions, or ``None``."""
+    try:
+        from potrace import potrace as core  # type: ignore[import-untyped]
+    except ImportError:  # pragma: no cover - potracer is a dependency
+        return None
+    return core if all(hasattr(core, name) for name in _STAGES) and hasattr(core, "Path") else None
+
+
+def _crop(mask: np.ndarray) -> tuple[np.ndarray, int, int]:
+    """``mask`` cut to its ink plus :data:`MARGIN` (never past its own edges), and the
+    row and column of the cut's origin."""
+    rows = np.flatnonzero(mask.any(axis=1))
+    cols = np.flatnonzero(mask.any(axis=0))
+    r0 = max(0, int(rows[0]) - MARGIN)
+    c0 = max(0, int(cols[0]) - MARGIN)
+    r1 = min(mask.shape[0], int(rows[-1]) + 1 + MARGIN)
+    c1 = min(mask.shape[1], int(cols[-1]) + 1 + MARGIN)
+    return mask[r0:r1, c0:c1], r0, c0
+
+
+def trace(mask: np.ndarray, *, turdsize: int = 2, alphamax: float = 1.0, opttolerance: float = 0.2):
+    """potrace's curves for the bool mask ``(H, W)`` (ink ``True``), as ``potracer``'s
+    ``Bitmap(~mask).trace()`` returns them (a ``potrace.Path``: a list of curves), in the
+    coordinates of the whole mask."""
+    m = np.ascontiguousarray(mask, dtype=bool)
+    core = _core()
+    if core is None:  # pragma: no cover - depends on the installed potracer
+        import potrace  # type: ignore[import-untyped]
+
+        return potrace.Bitmap(~m).trace(turdsize=turdsize, alphamax=alphamax, opttolerance=opttolerance)
+    if not m.any():
+        return core.Path([])
+    crop, r0, c0 = _crop(m)
+    bm = np.pad(crop, [(0, 1), (0, 1)], mode="constant")
+    plist = core.bm_to_pathlist(bm, turdsize=turdsize, turnpolicy=core.POTRACE_TURNPOLICY_MINORITY)
+    for p in plist:
+        for q in p.pt:
+            q.x += c0
+            q.y += r0
+        core._calc_sums(p)
+        calc_lon(p)
+        bestpolygon(p)
+        core._adjust_vertices(p)
+        if not p.sign:
+            core.reverse(p._curve)
+        core._smooth(p._curve, alphamax)
+        core._opticurve(p, opttolerance)
+        p._fcurve = p._ocurve
+    return core.Path(plist)
+
+
+def _offsets(cx: int, cy: int) -> tuple[int, int, int, int]:
+    """potrace's offsets of a point ``cur`` (by its signs) that bound the two constraints."""
+    return (
+        1 if (cy >= 0 and (cy > 0 or cx < 0)) else -1,
+        1 if (cx <= 0 and (cx < 0 or cy < 0)) else -1,
+        1 if (cy <= 0 and (cy < 0 or cx < 0)) else -1,
+        1 if (cx >= 0 and (cx > 0 or cy < 0)) else -1,
+    )
+
+
+# indexed by 3 * sign(cx) + sign(cy) + 4
+_OFF0X, _OFF0Y, _OFF1X, _OFF1Y = (
+    np.array(col, dtype=np.int64) for col in zip(*(_offsets(sx, sy) for sx in (-1, 0, 1) for sy in (-1, 0, 1)))
+)
+
+
+def _cyclic(a, b, c) -> bool:
+    """``a <= b < c`` in the cyclic sense (potrace's ``cyclic``); false when ``b`` is NaN."""
+    if a <= c:
+        return a <= b < c
+    return a <= b or b < c
+
+
+def calc_lon(path) -> None:
+    """potrace's ``calc_lon`` on a ``potracer`` path: sets ``path._lon`` (for each point,
+    the farthest later point with all points between on a straight line through both).
+
+    The per-point search (walk from corner to corner until all four directions occurred or
+    the cone of lines through the pixels seen so far excludes the next corner) runs for
+    all points at once: each round advances every search still going by one corner.
+    Integer arithmetic throughout, so the answers are potrace's; a search that ends with
+    no bound gives NaN, as ``potracer``'s infinite ``INFTY`` does.
+    """
+    pt = path.pt
+    n = len(pt)
+    xs = [p.x for p in pt]
+    ys = [p.y for p in pt]
+    X = np.array(xs, dtype=np.int64)
+    Y = np.array(ys, dtype=np.int64)
+    # nc[i]: the next corner after i (the first point not on an axis line with the last one).
+    nc = [0] * n
+    k = 0
+    for i in range(n - 1, -1, -1):
+        if xs[i] != xs[k] and ys[i] != ys[k]:
+            k = i + 1
+        nc[i] = k
+    NC = np.array(nc, dtype=np.int64)
+    idx = np.arange(n, dtype=np.int64)
+    nxt = np.where(idx + 1 < n, idx + 1, 0)
+    # Each round steps from corner k1 to k = nc[k1]; the step's direction bit depends on k1 only.
+    bit = np.left_shift(1, (3 + 3 * np.sign(X[NC] - X) + np.sign(Y[NC] - Y)) // 2)
+    first = np.left_shift(1, (3 + 3 * (X[nxt] - X) + (Y[nxt] - Y)) // 2)
+    pivk = np.zeros(n, dtype=np.float64)
+    ends: list[np.ndarray] = []  # rows i, k, k1, c0x, c0y, c1x, c1y at a violation
+    # state, one column per search still going: i, k, k1, c0x, c0y, c1x, c1y, directions seen
+    S = np.zeros((8, n), dtype=np.int64)
+    S[0] = idx
+    S[1] = NC
+    S[2] = idx
+    S[7] = first
+    while S.shape[1]:
+        i, k, k1 = S[0], S[1], S[2]
+        S[7] |= bit[k1]
+        full = S[7] == 15
+        if full.any():
+            pivk[i[full]] = k1[full]
+        cx = X[k] - X[i]
+        cy = Y[k] - Y[i]
+        stop = full | (S[3] * cy < S[4] * cx) | (S[5] * cy > S[6] * cx)
+        if stop.any():
+            viol = stop & ~full
+            if viol.any():
+                ends.append(S[:7, viol])
+            go = ~stop
+            S = S[:, go]
+            cx = cx[go]
+            cy = cy[go]
+            i, k = S[0], S[1]
+        sx = np.sign(cx)
+        sy = np.sign(cy)
+        code = 3 * sx + sy + 4
+        far = (np.abs(cx) > 1) | (np.abs(cy) > 1)
+        ox = cx + _OFF0X[code]
+        oy = cy + _OFF0Y[code]
+        m = far & (S[3] * oy >= S[4] * ox)
+        S[3] = np.where(m, ox, S[3])
+        S[4] = np.where(m, oy, S[4])
+        ox = cx + _OFF1X[code]
+        oy = cy + _OFF1Y[code]
+        m = far & (S[5] * oy <= S[6] * ox)
+        S[5] = np.where(m, ox, S[5])
+        S[6] = np.where(m, oy, S[6])
+        nk = NC[k]
+        on = np.where(nk <= k, (nk <= i) & (i < k), (nk <= i) | (i < k))  # cyclic(nk, i, k)
+        S[2] = k
+        S[1] = nk
+        if not on.all():
+            ends.append(S[:7, ~on])
+            S = S[:, on]
+    if ends:
+        i, k, k1, a0x, a0y, a1x, a1y = np.concatenate(ends, axis=1)
+        dx = np.sign(X[k] - X[k1])
+        dy = np.sign(Y[k] - Y[k1])
+        cx = X[k1] - X[i]
+        cy = Y[k1] - Y[i]
+        a = a0x * cy - a0y * cx
+        b = a0x * dy - a0y * dx
+        c = a1x * cy - a1y * cx
+        d = a1x * dy - a1y * dx
+        # the largest integer j with a + j b >= 0 and c + j d <= 0
+        j = np.full(len(i), np.inf)
+        neg = b < 0
+        j[neg] = np.floor_divide(a[neg], -b[neg])
+        pos = d > 0
+        j[pos] = np.minimum(j[pos], np.floor_divide(-c[pos], d[pos]))
+        with np.errstate(invalid="ignore"):
+            pivk[i] = np.mod(k1 + j, n)
+    piv = [int(v) if not math.isnan(v) else v for v in pivk.tolist()]
+    # lon[i]: the largest k such that every i' in [i, k) has i' < k <= pivk[i'].
+    lon = [0] * n
+    j = piv[n - 1]
+    lon[n - 1] = j
+    for i in range(n - 2, -1, -1):
+        if _cyclic(i + 1, piv[i], j):
+            j = piv[i]
+        lon[i] = j
+    i = n - 1
+    while _cyclic((i + 1) % n, j, lon[i]):
+        lon[i] = j
+        i -= 1
+    path._lon = lon
+
+
+def _penalties(path, k: np.ndarray, i: np.ndarray) -> list[float]:
+    """potrace's ``penalty3(path, k, i)`` for arrays of pairs ``k < i <= n``: the same
+    operations in the same order on the same doubles, so the same values bit for bit."""
+    pt = path.pt
+    n = len(pt)
+    xs = np.array([p.x for p in pt], dtype=np.int64)
+    ys = np.array([p.y for p in pt], dtype=np.int64)
+    dx = xs - pt[0].x
+    dy = ys - pt[0].y
+    zero = np.zeros(1, dtype=np.int64)
+    sx = np.concatenate([zero, np.cumsum(dx)])
+    sy = np.concatenate([zero, np.cumsum(dy)])
+    # potracer sums float(x * x) one by one; the sums are integers below 2**53, so exact
+    sx2 = np.concatenate([zero, np.cumsum(dx * dx)]).astype(np.float64)
+    sxy = np.concatenate([zero, np.cumsum(dx * dy)]).astype(np.float64)
+    sy2 = np.concatenate([zero, np.cumsum(dy * dy)]).astype(np.float64)
+    wrap = i >= n
+    j = np.where(wrap, i - n, i)
+    x = sx[j + 1] - sx[k]
+    y = sy[j + 1] - sy[k]
+    x2 = sx2[j + 1] - sx2[k]
+    xy = sxy[j + 1] - sxy[k]
+    y2 = sy2[j + 1] - sy2[k]
+    cnt = j + 1 - k
+    if wrap.any():
+        x = np.where(wrap, x + sx[n], x)
+        y = np.where(wrap, y + sy[n], y)
+        x2 = np.where(wrap, x2 + sx2[n], x2)
+        xy = np.where(wrap, xy + sxy[n], xy)
+        y2 = np.where(wrap, y2 + sy2[n], y2)
+        cnt = np.where(wrap, cnt + n, cnt)
+    px = (xs[k] + xs[j]) / 2.0 - pt[0].x
+    py = (ys[k] + ys[j]) / 2.0 - pt[0].y
+    ey = xs[j] - xs[k]
+    ex = -(ys[j] - ys[k])
+    a = (x2 - 2 * x * px) / cnt + px * px
+    b = (xy - x * py - y * px) / cnt + px * py
+    c = (y2 - 2 * y * py) / cnt + py * py
+    s = ex * ex * a + 2 * ex * ey * b + ey * ey * c
+    return np.sqrt(s).tolist()
+
+
+def bestpolygon(path) -> None:
+    """potrace's ``bestpolygon`` on a ``potracer`` path with ``_lon`` set: sets ``_m`` and
+    ``_po`` (the optimal polygon). The penalties of all candidate edges are computed at
+    once (:func:`_penalties`); the shortest-path search over them is potrace's, ties
+    included (the later start wins when two are equal, as potrace's strict ``<`` while
+    counting down gives)."""
+    n = len(path.pt)
+    lon = path._lon
+    clip0 = [0] * n
+    for i in range(n):
+        c = (lon[(i - 1) % n] - 1) % n
+        if c == i:
+            c = (i + 1) % n
+        clip0[i] = n if c < i else c
+    clip1 = [0] * (n + 1)
+    j = 1
+    for i in range(n):
+        while j <= clip0[i]:
+            clip1[j] = i
+            j += 1
+    seg0 = [0] * (n + 1)
+    seg1 = [0] * (n + 1)
+    i = j = 0
+    while i < n:
+        seg0[j] = i
+        i = clip0[i]
+        j += 1
+    seg0[j] = n
+    m = j
+    i = n
+    for j in range(m, 0, -1):
+        seg1[j] = i
+        i = clip1[i]
+    seg1[0] = 0
+    # every candidate edge (k, i), row by row: j, then i, then k counting down
+    rows = [(i, seg0[j - 1], clip1[i]) for j in range(1, m + 1) for i in range(seg1[j], seg0[j] + 1)]
+    ri = np.array([r[0] for r in rows], dtype=np.int64)
+    hi = np.array([r[1] for r in rows], dtype=np.int64)
+    lo = np.array([r[2] for r in rows], dtype=np.int64)
+    counts = np.maximum(hi - lo + 1, 0)
+    starts = np.repeat(np.cumsum(counts) - counts, counts)
+    kk = np.repeat(hi, counts) - (np.arange(int(counts.sum()), dtype=np.int64) - starts)
+    pens = _penalties(path, kk, np.repeat(ri, counts))
+    ks = kk.tolist()
+    pen = [0.0] * (n + 1)
+    prev = [0] * (n + 1)
+    at = 0
+    for (i, _, _), cnt in zip(rows, counts.tolist()):
+        best = -1.0
+        for q in range(at, at + cnt):
+            this = pens[q] + pen[ks[q]]
+            if best < 0 or this < best:
+                prev[i] = ks[q]
+                best = this
+        pen[i] = best
+        at += cnt
+    path._m = m
+    po = [0] * m
+    i = n
+    j = m - 1
+    while i > 0:
+        i = prev[i]
+        po[j] = i
+        j -= 1
+    path._po = po

@@ -1,0 +1,77 @@
+"""``semlayer.backends.fastpotrace`` gives potracer's curves, point for point."""
+
+from __future__ import annotations
+
+import numpy as np
+import potrace
+import pytest
+from potrace import potrace as core
+from scipy import ndimage
+
+from semlayer.backends import fastpotrace
+
+
+def _flat(path) -> list[tuple]:
+    out: list[tuple] = []
+    for curve in path:
+        out.append(("start", curve.start_point.x, curve.start_point.y))
+        for s in curve.segments:
+            if s.is_corner:
+                out.append(("corner", s.c.x, s.c.y, s.end_point.x, s.end_point.y))
+            else:
+                out.append(("bezier", s.c1.x, s.c1.y, s.c2.x, s.c2.y, s.end_point.x, s.end_point.y))
+    return out
+
+
+def _masks() -> list[tuple[str, np.ndarray]]:
+    yy, xx = np.mgrid[:120, :140]
+    disc = (xx - 60.3) ** 2 + (yy - 55.7) ** 2 < 40.0**2
+    ring = disc & ((xx - 60.3) ** 2 + (yy - 55.7) ** 2 > 22.0**2)
+    ellipse = ((xx - 70) / 61.0) ** 2 + ((yy - 60) / 17.0) ** 2 < 1.0
+    square = np.zeros((120, 140), bool)
+    square[20:90, 30:100] = True
+    tilted = np.abs((xx - 70) * 0.8 + (yy - 60) * 0.6) + np.abs(-(xx - 70) * 0.6 + (yy - 60) * 0.8) < 45
+    corner = np.zeros((120, 140), bool)  # touches the top and left edges
+    corner[:50, :35] = True
+    full = np.ones((40, 50), bool)  # touches every edge
+    two = np.zeros((120, 140), bool)
+    two[10:40, 10:60] = True
+    two[70:110, 80:130] = disc[10:50, 40:90]
+    rng = np.random.default_rng(7)
+    blobs = ndimage.gaussian_filter(rng.random((120, 140)), 4.0) > 0.5
+    speck = np.zeros((30, 30), bool)
+    speck[5, 5] = True  # at most turdsize pixels: potrace drops it
+    return [
+        ("disc", disc), ("ring", ring), ("ellipse", ellipse), ("square", square), ("tilted", tilted),
+        ("corner", corner), ("full", full), ("two", two), ("blobs", blobs), ("speck", speck),
+    ]
+
+
+@pytest.mark.parametrize("name,mask", _masks(), ids=[n for n, _ in _masks()])
+def test_trace_is_potracers_result(name, mask):
+    assert _flat(fastpotrace.trace(mask)) == _flat(potrace.Bitmap(~mask).trace())
+
+
+def test_trace_of_an_empty_mask_has_no_curve():
+    assert list(fastpotrace.trace(np.zeros((10, 12), bool))) == []
+
+
+def test_calc_lon_is_potracers():
+    for _, mask in _masks():
+        bm = np.pad(mask, [(0, 1), (0, 1)])
+        for p in core.bm_to_pathlist(bm, turdsize=2, turnpolicy=core.POTRACE_TURNPOLICY_MINORITY):
+            core._calc_sums(p)
+            core._calc_lon(p)
+            want = list(p._lon)
+            p._lon = []
+            fastpotrace.calc_lon(p)
+            assert p._lon == want
+
+
+def test_the_crop_keeps_a_margin_and_stays_inside_the_mask():
+    m = np.zeros((50, 60), bool)
+    m[20:30, 2:10] = True
+    crop, r0, c0 = fastpotrace._crop(m)
+    assert (r0, c0) == (20 - fastpotrace.MARGIN, 0)
+    assert crop.shape == (10 + 2 * fastpotrace.MARGIN, 10 + fastpotrace.MARGIN)
+    assert crop.sum() == m.sum()

@@ -75,3 +75,13 @@ def test_the_crop_keeps_a_margin_and_stays_inside_the_mask():
     assert (r0, c0) == (20 - fastpotrace.MARGIN, 0)
     assert crop.shape == (10 + 2 * fastpotrace.MARGIN, 10 + fastpotrace.MARGIN)
     assert crop.sum() == m.sum()
+
+
+def test_pathlist_is_potracers_decomposition():
+    for _, mask in _masks():
+        bm = np.pad(mask, [(0, 1), (0, 1)])
+        want = core.bm_to_pathlist(bm.copy(), turdsize=2, turnpolicy=core.POTRACE_TURNPOLICY_MINORITY)
+        got = fastpotrace.pathlist(core, bm.copy(), 2)
+        assert [(p.area, bool(p.sign), [(q.x, q.y) for q in p.pt]) for p in got] == [
+            (p.area, bool(p.sign), [(q.x, q.y) for q in p.pt]) for p in want
+        ]

@@ -16,7 +16,7 @@ from semlayer.stages.merge import merge_fragments
 from semlayer.stages.order import order_layers
 from semlayer.stages.rasterize import rasterize
 from semlayer.stages.segment import segment
-from semlayer.stages.vectorize import vectorize
+from semlayer.stages.vectorize import vectorize, vectorize_parts
 from semlayer.types import Layer, LayeredIcon
 
 
@@ -76,10 +76,8 @@ def decompose(source: str | Path | bytes, *, config: PipelineConfig | None = Non
 
     # 6. Vectorize each completed part in the input's coordinates.
     with _timed(timings, "vectorize"):
-        layers = tuple(
-            Layer(part=part, order=k, path=vectorize(drawing, part, backend=vectorizer))
-            for k, part in enumerate(stack)
-        )
+        paths = vectorize_parts(drawing, stack, backend=vectorizer)
+        layers = tuple(Layer(part=part, order=k, path=path) for k, (part, path) in enumerate(zip(stack, paths)))
         # Ink that no layer draws (a short stub on an outline, which segmentation gave to
         # the shape it sticks out of) is drawn by that shape's path: nothing is dropped.
         layers = _undrawn_ink_layers(drawing, layers, vectorizer)

@@ -442,3 +442,29 @@ def test_stubs_of_a_bitmap_gear_are_drawn_from_tip_into_the_outline():
     icon = decompose(buf.getvalue())
     out = render_svg(icon.to_svg().encode(), make_canvas(icon.canvas.view_box, 512)) >= 0.5
     assert iou(out, cov >= 0.5) > 0.97
+
+
+def test_vectorize_many_gives_what_vectorize_gives_part_by_part(flat_icon):
+    from semlayer.stages.vectorize import vectorize_parts
+
+    _, icon = flat_icon
+    parts = [layer.part for layer in icon.layers]
+    backend = ReuseVectorizer()
+    together = vectorize_parts(icon.drawing, parts, backend=backend)
+    for part, path in zip(parts, together):
+        alone = backend.vectorize(icon.drawing, part)
+        assert path.stats == alone.stats
+        assert all(np.array_equal(a, b) for a, b in zip(path.subpaths, alone.subpaths))
+
+    class OneByOne:  # a backend without vectorize_many
+        def vectorize(self, drawing, part):
+            return backend.vectorize(drawing, part)
+
+    assert [p.stats for p in vectorize_parts(icon.drawing, parts, backend=OneByOne())] == [p.stats for p in together]
+
+    class Short(OneByOne):
+        def vectorize_many(self, drawing, parts):
+            return []
+
+    with pytest.raises(ValueError, match="gave 0 paths for 2 parts"):
+        vectorize_parts(icon.drawing, parts, backend=Short())

@@ -66,31 +66,42 @@ def trace(mask: np.ndarray, *, turdsize: int = 2, alphamax: float = 1.0, opttole
     """potrace's curves for the bool mask ``(H, W)`` (ink ``True``), as ``potracer``'s
     ``Bitmap(~mask).trace()`` returns them (a ``potrace.Path``: a list of curves), in the
     coordinates of the whole mask."""
-    m = np.ascontiguousarray(mask, dtype=bool)
+    return trace_many([mask], turdsize=turdsize, alphamax=alphamax, opttolerance=opttolerance)[0]
+
+
+def trace_many(masks: list, *, turdsize: int = 2, alphamax: float = 1.0, opttolerance: float = 0.2) -> list:
+    """:func:`trace` of each mask, with the straight-line search of all their paths run
+    together (:func:`calc_lon_many`)."""
+    ms = [np.ascontiguousarray(m, dtype=bool) for m in masks]
     core = _core()
     if core is None:  # pragma: no cover - depends on the installed potracer
         import potrace  # type: ignore[import-untyped]
 
-        return potrace.Bitmap(~m).trace(turdsize=turdsize, alphamax=alphamax, opttolerance=opttolerance)
-    if not m.any():
-        return core.Path([])
-    crop, r0, c0 = _crop(m)
-    bm = np.pad(crop, [(0, 1), (0, 1)], mode="constant")
-    plist = pathlist(core, bm, turdsize)
-    for p in plist:
-        for q in p.pt:
-            q.x += c0
-            q.y += r0
-        core._calc_sums(p)
-        calc_lon(p)
-        bestpolygon(p)
-        core._adjust_vertices(p)
-        if not p.sign:
-            core.reverse(p._curve)
-        core._smooth(p._curve, alphamax)
-        core._opticurve(p, opttolerance)
-        p._fcurve = p._ocurve
-    return core.Path(plist)
+        return [potrace.Bitmap(~m).trace(turdsize=turdsize, alphamax=alphamax, opttolerance=opttolerance) for m in ms]
+    plists = []
+    for m in ms:
+        if not m.any():
+            plists.append([])
+            continue
+        crop, r0, c0 = _crop(m)
+        plist = pathlist(core, np.pad(crop, [(0, 1), (0, 1)], mode="constant"), turdsize)
+        for p in plist:
+            for q in p.pt:
+                q.x += c0
+                q.y += r0
+            core._calc_sums(p)
+        plists.append(plist)
+    calc_lon_many([p for plist in plists for p in plist])
+    for plist in plists:
+        for p in plist:
+            bestpolygon(p)
+            core._adjust_vertices(p)
+            if not p.sign:
+                core.reverse(p._curve)
+            core._smooth(p._curve, alphamax)
+            core._opticurve(p, opttolerance)
+            p._fcurve = p._ocurve
+    return [core.Path(plist) for plist in plists]
 
 
 def _offsets(cx: int, cy: int) -> tuple[int, int, int, int]:
@@ -119,36 +130,52 @@ def _cyclic(a, b, c) -> bool:
 def calc_lon(path) -> None:
     """potrace's ``calc_lon`` on a ``potracer`` path: sets ``path._lon`` (for each point,
     the farthest later point with all points between on a straight line through both).
+    See :func:`calc_lon_many`."""
+    calc_lon_many([path])
+
+
+def calc_lon_many(paths: list) -> None:
+    """potrace's ``calc_lon`` on each of ``paths`` (sets their ``_lon``).
 
     The per-point search (walk from corner to corner until all four directions occurred or
     the cone of lines through the pixels seen so far excludes the next corner) runs for
-    all points at once: each round advances every search still going by one corner.
-    Integer arithmetic throughout, so the answers are potrace's; a search that ends with
-    no bound gives NaN, as ``potracer``'s infinite ``INFTY`` does.
+    all points of all the paths at once: each round advances every search still going by
+    one corner, so the rounds are as many as the longest search takes, not their sum over
+    the paths. Integer arithmetic throughout, so the answers are potrace's; a search that
+    ends with no bound gives NaN, as ``potracer``'s infinite ``INFTY`` does. Indices are
+    global (the paths' points one after another): a search stays within its own path, and
+    potrace's cyclic comparisons of three indices of one path keep their outcome when all
+    three are shifted alike.
     """
-    pt = path.pt
-    n = len(pt)
-    xs = [p.x for p in pt]
-    ys = [p.y for p in pt]
+    if not paths:
+        return
+    sizes = [len(p.pt) for p in paths]
+    starts = np.cumsum([0] + sizes[:-1]).tolist()
+    total = sum(sizes)
+    xs = [q.x for p in paths for q in p.pt]
+    ys = [q.y for p in paths for q in p.pt]
     X = np.array(xs, dtype=np.int64)
     Y = np.array(ys, dtype=np.int64)
     # nc[i]: the next corner after i (the first point not on an axis line with the last one).
-    nc = [0] * n
-    k = 0
-    for i in range(n - 1, -1, -1):
-        if xs[i] != xs[k] and ys[i] != ys[k]:
-            k = i + 1
-        nc[i] = k
+    nc = [0] * total
+    for off, n in zip(starts, sizes):
+        k = off
+        for i in range(off + n - 1, off - 1, -1):
+            if xs[i] != xs[k] and ys[i] != ys[k]:
+                k = i + 1
+            nc[i] = k
     NC = np.array(nc, dtype=np.int64)
-    idx = np.arange(n, dtype=np.int64)
-    nxt = np.where(idx + 1 < n, idx + 1, 0)
+    idx = np.arange(total, dtype=np.int64)
+    base = np.repeat(np.array(starts, dtype=np.int64), sizes)
+    size = np.repeat(np.array(sizes, dtype=np.int64), sizes)
+    nxt = np.where(idx + 1 < base + size, idx + 1, base)
     # Each round steps from corner k1 to k = nc[k1]; the step's direction bit depends on k1 only.
     bit = np.left_shift(1, (3 + 3 * np.sign(X[NC] - X) + np.sign(Y[NC] - Y)) // 2)
     first = np.left_shift(1, (3 + 3 * (X[nxt] - X) + (Y[nxt] - Y)) // 2)
-    pivk = np.zeros(n, dtype=np.float64)
+    pivk = np.zeros(total, dtype=np.float64)  # global, until the end
     ends: list[np.ndarray] = []  # rows i, k, k1, c0x, c0y, c1x, c1y at a violation
     # state, one column per search still going: i, k, k1, c0x, c0y, c1x, c1y, directions seen
-    S = np.zeros((8, n), dtype=np.int64)
+    S = np.zeros((8, total), dtype=np.int64)
     S[0] = idx
     S[1] = NC
     S[2] = idx
@@ -171,9 +198,7 @@ def calc_lon(path) -> None:
             cx = cx[go]
             cy = cy[go]
             i, k = S[0], S[1]
-        sx = np.sign(cx)
-        sy = np.sign(cy)
-        code = 3 * sx + sy + 4
+        code = 3 * np.sign(cx) + np.sign(cy) + 4
         far = (np.abs(cx) > 1) | (np.abs(cy) > 1)
         ox = cx + _OFF0X[code]
         oy = cy + _OFF0Y[code]
@@ -192,6 +217,7 @@ def calc_lon(path) -> None:
         if not on.all():
             ends.append(S[:7, ~on])
             S = S[:, on]
+    pivk -= base  # local indices from here on (NaN stays NaN)
     if ends:
         i, k, k1, a0x, a0y, a1x, a1y = np.concatenate(ends, axis=1)
         dx = np.sign(X[k] - X[k1])
@@ -209,21 +235,23 @@ def calc_lon(path) -> None:
         pos = d > 0
         j[pos] = np.minimum(j[pos], np.floor_divide(-c[pos], d[pos]))
         with np.errstate(invalid="ignore"):
-            pivk[i] = np.mod(k1 + j, n)
-    piv = [int(v) if not math.isnan(v) else v for v in pivk.tolist()]
-    # lon[i]: the largest k such that every i' in [i, k) has i' < k <= pivk[i'].
-    lon = [0] * n
-    j = piv[n - 1]
-    lon[n - 1] = j
-    for i in range(n - 2, -1, -1):
-        if _cyclic(i + 1, piv[i], j):
-            j = piv[i]
-        lon[i] = j
-    i = n - 1
-    while _cyclic((i + 1) % n, j, lon[i]):
-        lon[i] = j
-        i -= 1
-    path._lon = lon
+            pivk[i] = np.mod(k1 - base[i] + j, size[i])
+    allpiv = [int(v) if not math.isnan(v) else v for v in pivk.tolist()]
+    for path, off, n in zip(paths, starts, sizes):
+        piv = allpiv[off : off + n]
+        # lon[i]: the largest k such that every i' in [i, k) has i' < k <= pivk[i'].
+        lon = [0] * n
+        j = piv[n - 1]
+        lon[n - 1] = j
+        for i in range(n - 2, -1, -1):
+            if _cyclic(i + 1, piv[i], j):
+                j = piv[i]
+            lon[i] = j
+        i = n - 1
+        while _cyclic((i + 1) % n, j, lon[i]):
+            lon[i] = j
+            i -= 1
+        path._lon = lon
 
 
 def _penalties(path, k: np.ndarray, i: np.ndarray) -> list[float]:

@@ -33,6 +33,7 @@ parts the node cap redrew ``capped_from`` (the nodes and source before) with ``r
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -42,6 +43,8 @@ from semlayer.backends.vectorize import (
     NODE_CAP_PERIMETER,
     FitVectorizer,
     _check_part,
+    _potrace_chains_many,
+    cap_applies,
     cap_nodes,
     potrace_node_count,
 )
@@ -98,11 +101,25 @@ class ReuseVectorizer:
     # -- protocol ----------------------------------------------------------------------
     def vectorize(self, drawing: Drawing, part: AmodalPart) -> VectorPath:
         """The part's shape outline (the stroke centre line) in user units."""
-        _check_part(drawing, part)
-        path = self._vectorize(drawing, part)
-        if self.node_cap_perimeter > 0 and not path.stats.get("exact_input"):
-            path = cap_nodes(drawing, part, path, max_perimeter=self.node_cap_perimeter)
-        return path
+        return self.vectorize_many(drawing, [part])[0]
+
+    def vectorize_many(self, drawing: Drawing, parts: Sequence[AmodalPart]) -> list[VectorPath]:
+        """:meth:`vectorize` of each part, the node cap's potrace run on all their shape
+        masks together (:func:`semlayer.backends.fastpotrace.trace_many`: faster than one
+        by one)."""
+        for part in parts:
+            _check_part(drawing, part)
+        paths = [self._vectorize(drawing, part) for part in parts]
+        if self.node_cap_perimeter > 0:
+            todo = [
+                k
+                for k, (part, path) in enumerate(zip(parts, paths))
+                if not path.stats.get("exact_input") and cap_applies(part, path, max_perimeter=self.node_cap_perimeter)
+            ]
+            traced = _potrace_chains_many([parts[k].shape for k in todo])
+            for k, chains in zip(todo, traced):
+                paths[k] = cap_nodes(drawing, parts[k], paths[k], max_perimeter=self.node_cap_perimeter, chains=chains)
+        return paths
 
     def _vectorize(self, drawing: Drawing, part: AmodalPart) -> VectorPath:
         cand = self._candidates(drawing)

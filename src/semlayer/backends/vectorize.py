@@ -726,52 +726,67 @@ def _potrace_chains(mask: np.ndarray) -> list[np.ndarray]:
     """Trace a bool mask ``(H, W)`` with potrace's default settings: one closed cubic chain
     per potrace curve, in pixel coordinates (x right, y down, pixel edges at integers);
     corner segments become two straight cubics."""
-    m = np.ascontiguousarray(mask, dtype=bool)
-    chains: list[np.ndarray] = []
+    return _potrace_chains_many([mask])[0]
+
+
+def _potrace_chains_many(masks: list[np.ndarray]) -> list[list[np.ndarray]]:
+    """:func:`_potrace_chains` of each mask (with potracer, traced together:
+    :func:`semlayer.backends.fastpotrace.trace_many`)."""
+    ms = [np.ascontiguousarray(mask, dtype=bool) for mask in masks]
     try:
         import potracecffi  # type: ignore[import-not-found]
     except ImportError:
         potracecffi = None
+    found: list[list[np.ndarray]] = []
     if potracecffi is not None:  # pragma: no cover - not installed on the dev machine
-        state = potracecffi.trace(m.astype(np.uint8))
-        for path in potracecffi.iter_paths(state):
-            cur = np.array(potracecffi.curve_start_point(path.curve), dtype=np.float64)
-            segs = []
-            for c in potracecffi.iter_curve(path.curve):
-                end = np.array(c.c2, dtype=np.float64)
-                if c.tag == potracecffi.CORNER:
-                    v = np.array(c.c1, dtype=np.float64)
-                    segs += [bz.line_cubic(cur, v), bz.line_cubic(v, end)]
-                else:
-                    segs.append(np.stack([cur, np.array(c.c0), np.array(c.c1), end]))
-                cur = end
-            if segs:
-                chains.append(np.array(segs))
+        for m in ms:
+            chains: list[np.ndarray] = []
+            state = potracecffi.trace(m.astype(np.uint8))
+            for path in potracecffi.iter_paths(state):
+                cur = np.array(potracecffi.curve_start_point(path.curve), dtype=np.float64)
+                segs = []
+                for c in potracecffi.iter_curve(path.curve):
+                    end = np.array(c.c2, dtype=np.float64)
+                    if c.tag == potracecffi.CORNER:
+                        v = np.array(c.c1, dtype=np.float64)
+                        segs += [bz.line_cubic(cur, v), bz.line_cubic(v, end)]
+                    else:
+                        segs.append(np.stack([cur, np.array(c.c0), np.array(c.c1), end]))
+                    cur = end
+                if segs:
+                    chains.append(np.array(segs))
+            found.append(chains)
     else:
-        from semlayer.backends.fastpotrace import trace  # potracer's result, faster
+        from semlayer.backends.fastpotrace import trace_many  # potracer's result, faster
 
-        for curve in trace(m):
-            sp = curve.start_point
-            cur = np.array([sp.x, sp.y], dtype=np.float64)
-            segs = []
-            for s in curve.segments:
-                end = np.array([s.end_point.x, s.end_point.y], dtype=np.float64)
-                if s.is_corner:
-                    v = np.array([s.c.x, s.c.y], dtype=np.float64)
-                    segs += [bz.line_cubic(cur, v), bz.line_cubic(v, end)]
-                else:
-                    segs.append(np.stack([cur, [s.c1.x, s.c1.y], [s.c2.x, s.c2.y], end]))
-                cur = end
-            if segs:
-                chains.append(np.array(segs, dtype=np.float64))
+        for traced in trace_many(ms):
+            chains = []
+            for curve in traced:
+                sp = curve.start_point
+                cur = np.array([sp.x, sp.y], dtype=np.float64)
+                segs = []
+                for s in curve.segments:
+                    end = np.array([s.end_point.x, s.end_point.y], dtype=np.float64)
+                    if s.is_corner:
+                        v = np.array([s.c.x, s.c.y], dtype=np.float64)
+                        segs += [bz.line_cubic(cur, v), bz.line_cubic(v, end)]
+                    else:
+                        segs.append(np.stack([cur, [s.c1.x, s.c1.y], [s.c2.x, s.c2.y], end]))
+                    cur = end
+                if segs:
+                    chains.append(np.array(segs, dtype=np.float64))
+            found.append(chains)
     out = []
-    for ch in chains:
-        ch = ch.copy()
-        ch[1:, 0] = ch[:-1, 3]
-        ch[-1, 3] = ch[0, 0]
-        keep = np.abs(ch - ch[:, :1]).max(axis=(1, 2)) > 0
-        if keep.any():
-            out.append(ch[keep])
+    for chains in found:
+        kept = []
+        for ch in chains:
+            ch = ch.copy()
+            ch[1:, 0] = ch[:-1, 3]
+            ch[-1, 3] = ch[0, 0]
+            keep = np.abs(ch - ch[:, :1]).max(axis=(1, 2)) > 0
+            if keep.any():
+                kept.append(ch[keep])
+        out.append(kept)
     return out
 
 
@@ -843,6 +858,19 @@ def boundary_edges(mask: np.ndarray) -> int:
     return int(np.count_nonzero(m[1:] != m[:-1]) + np.count_nonzero(m[:, 1:] != m[:, :-1]))
 
 
+def cap_applies(part: AmodalPart, path: VectorPath, *, max_perimeter: float, min_density: float = NODE_CAP_DENSITY) -> bool:
+    """Whether :func:`cap_nodes` traces this part: a closed, stroked path and a shape mask
+    with ink, within ``max_perimeter`` boundary edges or dense in nodes."""
+    shape = part.shape
+    if path.filled or not path.closed or shape is None or not shape.any():
+        return False
+    if math.isfinite(max_perimeter):
+        edges = boundary_edges(shape)
+        if edges > max_perimeter and path.node_count < min_density * edges:
+            return False
+    return True
+
+
 def cap_nodes(
     drawing: Drawing,
     part: AmodalPart,
@@ -850,6 +878,7 @@ def cap_nodes(
     *,
     max_perimeter: float,
     min_density: float = NODE_CAP_DENSITY,
+    chains: list[np.ndarray] | None = None,
 ) -> VectorPath:
     """``path`` redrawn with at most the nodes potrace takes for the part's shape mask.
 
@@ -861,16 +890,13 @@ def cap_nodes(
     within each of :data:`CAP_REFIT_TOLERANCES` in turn (the first that needs no more nodes
     is kept, ``refit_px`` in the stats; the outline still follows the curves it came from);
     failing that, potrace's outline is returned (``source`` ``"potrace"``, ``reused_share``
-    0). Either way ``capped_from`` holds the original's node count and source.
+    0). Either way ``capped_from`` holds the original's node count and source. ``chains``:
+    potrace's chains of ``part.shape`` when already traced (:func:`_potrace_chains_many`).
     """
-    shape = part.shape
-    if path.filled or not path.closed or shape is None or not shape.any():
+    if not cap_applies(part, path, max_perimeter=max_perimeter, min_density=min_density):
         return path
-    if math.isfinite(max_perimeter):
-        edges = boundary_edges(shape)
-        if edges > max_perimeter and path.node_count < min_density * edges:
-            return path
-    chains = _potrace_chains(shape)
+    if chains is None:
+        chains = _potrace_chains(part.shape)
     nodes = int(sum(len(c) for c in chains))
     if not chains or path.node_count <= nodes:
         return path if path.stats.get("potrace_nodes") is not None else VectorPath(

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Protocol
 
 from semlayer.types import AmodalPart, Drawing, VectorPath
@@ -21,3 +22,15 @@ class Vectorizer(Protocol):
 
 def vectorize(drawing: Drawing, part: AmodalPart, *, backend: Vectorizer) -> VectorPath:
     return backend.vectorize(drawing, part)
+
+
+def vectorize_parts(drawing: Drawing, parts: Sequence[AmodalPart], *, backend: Vectorizer) -> list[VectorPath]:
+    """Each part's path: the backend's ``vectorize_many`` when it has one (a backend that
+    does some work faster for all parts together), else ``vectorize`` part by part."""
+    many = getattr(backend, "vectorize_many", None)
+    if many is not None:
+        paths = list(many(drawing, list(parts)))
+        if len(paths) != len(parts):
+            raise ValueError(f"{type(backend).__name__}.vectorize_many gave {len(paths)} paths for {len(parts)} parts")
+        return paths
+    return [backend.vectorize(drawing, part) for part in parts]

@@ -4,7 +4,8 @@ Run: ``python benchmarks/vectorize_speed.py [--repeat N] [--no-potrace]``. Print
 per mask (ms per part for each backend, node counts, IoU of the re-stroked path against the
 painted region) and a summary. Parts are given as painted (amodal) regions with a 6 px
 stroke, so ``fit`` also derives each shape by erosion, as in the pipeline. The potrace column
-uses potracecffi when installed, else the pure-Python potracer (about 100x slower). Masks
+uses potracecffi when installed, else the pure-Python potracer through
+``semlayer.backends.fastpotrace`` (about 50x slower than potracecffi). Masks
 are rendered with skia (fill plus round stroke) from exact shapes.
 """
 

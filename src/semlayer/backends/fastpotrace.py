@@ -20,11 +20,11 @@ through a numpy array pixel by pixel, and in two loops per point of the path: ``
   ``potracer``'s own function.
 
 The result is ``potracer``'s, curve for curve and bit for bit: checked against
-``potrace.Bitmap.trace`` on the 86 shape masks of twelve dev cases and on the 1,661 shape masks
-of 120 training cases (SVG and PNG input), and in ``tests/backends/test_fastpotrace.py``.
-It takes 9 to 11 ms per part mask where ``potracer`` takes 22 to 27 ms (one core). If the
-installed ``potracer`` lacks the functions used here, :func:`trace` falls back to
-``potrace.Bitmap(~mask).trace()``.
+``potrace.Bitmap.trace`` on the 172 shape masks of twelve dev cases and on the 1,661 shape
+masks of 120 training cases (SVG and PNG input), and in ``tests/backends/test_fastpotrace.py``.
+``benchmarks/potrace_speed.py`` (one core, the twelve dev cases): 9.4 ms per mask where
+``potracer`` takes 19.5 ms. If the installed ``potracer`` lacks the functions used here,
+:func:`trace` falls back to ``potrace.Bitmap(~mask).trace()``.
 """
 
 from __future__ import annotations

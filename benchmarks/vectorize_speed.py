@@ -5,7 +5,7 @@ per mask (ms per part for each backend, node counts, IoU of the re-stroked path 
 painted region) and a summary. Parts are given as painted (amodal) regions with a 6 px
 stroke, so ``fit`` also derives each shape by erosion, as in the pipeline. The potrace column
 uses potracecffi when installed, else the pure-Python potracer through
-``semlayer.backends.fastpotrace`` (about 50x slower than potracecffi). Masks
+``semlayer.backends.fastpotrace`` (pure Python and numpy, far slower than potracecffi). Masks
 are rendered with skia (fill plus round stroke) from exact shapes.
 """
 

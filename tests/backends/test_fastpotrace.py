@@ -52,8 +52,16 @@ def test_trace_is_potracers_result(name, mask):
     assert _flat(fastpotrace.trace(mask)) == _flat(potrace.Bitmap(~mask).trace())
 
 
-def test_trace_of_an_empty_mask_has_no_curve():
+def test_trace_of_an_empty_mask_has_no_curve_and_other_shapes_are_refused():
     assert list(fastpotrace.trace(np.zeros((10, 12), bool))) == []
+    with pytest.raises(ValueError, match="2-D"):
+        fastpotrace.trace(np.zeros((4, 5, 3), bool))
+
+
+def test_masks_traced_together_give_what_each_gives_alone():
+    masks = [m for _, m in _masks()]
+    together = fastpotrace.trace_many(masks)
+    assert [_flat(p) for p in together] == [_flat(fastpotrace.trace(m)) for m in masks]
 
 
 def test_calc_lon_is_potracers():

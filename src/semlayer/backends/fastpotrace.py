@@ -73,6 +73,9 @@ def trace_many(masks: list, *, turdsize: int = 2, alphamax: float = 1.0, opttole
     """:func:`trace` of each mask, with the straight-line search of all their paths run
     together (:func:`calc_lon_many`)."""
     ms = [np.ascontiguousarray(m, dtype=bool) for m in masks]
+    for m in ms:
+        if m.ndim != 2:
+            raise ValueError(f"a mask to trace must be a 2-D array, got shape {m.shape}")
     core = _core()
     if core is None:  # pragma: no cover - depends on the installed potracer
         import potrace  # type: ignore[import-untyped]

@@ -15,6 +15,11 @@ class Vectorizer(Protocol):
     with the drawing's stroke width reproduces the part's amodal painted region. For an
     all-ink (``thin``) part a backend may instead return the region's own outline with
     ``filled=True``: painted by a black fill and no stroke.
+
+    A backend may also have ``vectorize_many(drawing, parts) -> list[VectorPath]`` (one path
+    per part, in order) when some of its work is faster for all of an icon's parts together
+    (the ``reuse`` backend traces their shape masks with potrace at once); the pipeline then
+    calls that (:func:`vectorize_parts`).
     """
 
     def vectorize(self, drawing: Drawing, part: AmodalPart) -> VectorPath: ...

@@ -93,3 +93,12 @@ def test_pathlist_is_potracers_decomposition():
         assert [(p.area, bool(p.sign), [(q.x, q.y) for q in p.pt]) for p in got] == [
             (p.area, bool(p.sign), [(q.x, q.y) for q in p.pt]) for p in want
         ]
+
+
+def test_random_noise_masks_give_potracers_curves():
+    # Noise has every awkward case at once: ambiguous diagonal turns (the majority test),
+    # holes inside holes, specks at turdsize, ink on every edge of the array.
+    rng = np.random.default_rng(0)
+    for size, p in [(8, 0.5), (16, 0.3), (16, 0.5), (16, 0.7), (24, 0.5), (40, 0.5)] * 4:
+        mask = rng.random((size, size + 3)) < p
+        assert _flat(fastpotrace.trace(mask)) == _flat(potrace.Bitmap(~mask).trace())

@@ -17,6 +17,9 @@ vectorize backend) runs on ``input.svg`` and on ``input.png``. Printed per input
   ``parts_over_potrace_by_undrawn_rings`` those of them that are over only by the rings that
   draw a piece of undrawn ink (a stub on an outline, ``undrawn_nodes`` in the rows): ink
   outside the part's shape mask, which potrace's outline of that mask leaves undrawn;
+  ``parts_nodes_le_potrace_drawn`` and ``parts_over_potrace_drawn`` compare each part with
+  what potrace spends on all it draws: its outline of the shape mask plus its outlines of
+  those pieces (``undrawn_potrace_nodes``, each piece traced as its own mask);
 - fidelity: IoU of the dark pixels (coverage >= 0.5) of the output rendered at 512 px
   (:func:`semlayer.stages.rasterize.render_svg` on :func:`make_canvas`) and of ``input.png``;
 - the vectorize stage's time per icon (median and mean) and the whole pipeline's.
@@ -85,6 +88,7 @@ def _run(task: tuple) -> dict:
                 "capped_from": (st.get("capped_from") or {}).get("nodes"),
                 "refit_px": st.get("refit_px"),
                 "undrawn_nodes": int(st.get("undrawn_nodes", 0)),
+                "undrawn_potrace_nodes": int(st.get("undrawn_potrace_nodes", 0)),
             }
         )
     return {
@@ -103,7 +107,8 @@ def _summary(rows: list[dict], kind: str) -> dict:
     parts = [p for r in ok for p in r["parts"]]
     shares = [p["reused_share"] for p in parts if p["reused_share"] is not None]
     lengths = [(p["reused_share"] or 0.0, p["length"]) for p in parts if p.get("length")]
-    paired = [(p["nodes"], p["potrace"]) for p in parts if p["potrace"] is not None]
+    with_potrace = [p for p in parts if p["potrace"] is not None]
+    paired = [(p["nodes"], p["potrace"]) for p in with_potrace]
     out = {
         "kind": kind,
         "cases": len(ok),
@@ -134,6 +139,15 @@ def _summary(rows: list[dict], kind: str) -> dict:
         "parts_over_potrace_by_undrawn_rings": sum(
             p["nodes"] > p["potrace"] >= p["nodes"] - p.get("undrawn_nodes", 0) for p in parts if p["potrace"] is not None
         ),
+        # Against what potrace spends on all the part draws: its shape mask, and the pieces
+        # of undrawn ink whose rings the part carries (each traced as its own mask).
+        "parts_nodes_le_potrace_drawn": (
+            sum(p["nodes"] <= p["potrace"] + p.get("undrawn_potrace_nodes", 0) for p in with_potrace) / len(with_potrace)
+            if with_potrace else None
+        ),
+        "parts_over_potrace_drawn": sum(p["nodes"] > p["potrace"] + p.get("undrawn_potrace_nodes", 0) for p in with_potrace),
+        "undrawn_nodes_total": sum(p.get("undrawn_nodes", 0) for p in with_potrace),
+        "undrawn_potrace_nodes_total": sum(p.get("undrawn_potrace_nodes", 0) for p in with_potrace),
         "parts_capped_refit": sum(p.get("capped_from") is not None and p.get("refit_px") is not None for p in parts),
         "parts_capped_potrace": sum(p.get("capped_from") is not None and p.get("refit_px") is None for p in parts),
     }

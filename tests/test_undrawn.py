@@ -5,6 +5,7 @@ from dataclasses import replace
 import numpy as np
 
 from semlayer import registry
+from semlayer.backends.vectorize import potrace_node_count
 from semlayer.geometry import bezier as bz
 from semlayer.pipeline import OPEN_STUB_SAGITTA, _open_stubs, _undrawn_ink_layers, decompose
 from semlayer.stages.rasterize import render_svg
@@ -51,6 +52,9 @@ def test_a_stub_sticking_out_of_an_upper_part_is_drawn_by_that_part():
     # the stub's nodes are counted apart too (the node figures compare the rest with potrace)
     before = max(icon.layers, key=lambda layer: layer.order).path.node_count
     assert square.path.stats["undrawn_nodes"] == square.path.node_count - before > 0
+    # and what potrace spends on the same ink, its outline of the stub, is recorded beside
+    assert square.path.stats["undrawn_potrace_nodes"] == potrace_node_count(stub)
+    assert square.path.stats["undrawn_nodes"] <= square.path.stats["undrawn_potrace_nodes"]
     assert not min(out, key=lambda layer: layer.order).path.stats.get("undrawn_rings")
     # the stub is a straight stroke: written once, open, not forth and back
     assert square.path.open_subpaths == (len(square.path.subpaths) - 1,)

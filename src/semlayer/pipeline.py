@@ -198,12 +198,14 @@ def _undrawn_ink_layers(drawing, layers: tuple[Layer, ...], vectorizer) -> tuple
     to the star, though segmentation gave its ink to the field around it. Else it goes to
     the part whose visible region holds most of it (a tooth of a gear, a stub on an
     outline); a piece no part holds becomes a part of its own, on top. The owner's path
-    stats count what was added: ``undrawn_rings`` (subpaths) and ``undrawn_nodes``."""
+    stats count what was added: ``undrawn_rings`` (subpaths) and ``undrawn_nodes``, and
+    ``undrawn_potrace_nodes``, the nodes of potrace's outlines of the same pieces (what a
+    potrace vectorizer would spend to draw that ink)."""
     import numpy as np
     from scipy import ndimage
 
     from semlayer.backends.classical.masks import dilate, erode
-    from semlayer.backends.vectorize import FitVectorizer
+    from semlayer.backends.vectorize import FitVectorizer, potrace_node_count
     from semlayer.stages.rasterize import render_svg
     from semlayer.types import AmodalPart, VectorPath
 
@@ -275,6 +277,8 @@ def _undrawn_ink_layers(drawing, layers: tuple[Layer, ...], vectorizer) -> tuple
             stats["undrawn_rings"] = stats.get("undrawn_rings", 0) + len(ring.subpaths)
             stats["nodes"] = stats.get("nodes", 0) + ring.node_count
             stats["undrawn_nodes"] = stats.get("undrawn_nodes", 0) + ring.node_count
+            # What potrace would spend on the same ink: its outline of the piece.
+            stats["undrawn_potrace_nodes"] = stats.get("undrawn_potrace_nodes", 0) + potrace_node_count(piece)
             shift = len(owner.path.subpaths)
             path = VectorPath(
                 subpaths=owner.path.subpaths + ring.subpaths, closed=owner.path.closed, stats=stats,

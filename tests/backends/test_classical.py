@@ -425,3 +425,24 @@ def test_cue_votes_are_the_votes_complete_ranks_by(circle_behind_square):
     completed = {a.id: a for a in ClassicalCompleter().complete(drawing, parts)}
     net = evidence[s, c] - evidence[c, s]
     assert completed[parts[s].id].above.get(parts[c].id, 0.0) == pytest.approx(net)
+
+
+def test_stripes_whose_order_only_the_tie_break_decides_are_not_continued_under_each_other():
+    # A flag of three stripes: each divider meets the outline in two T-junctions that vote
+    # both ways alike, so no stripe is known to lie under another one.
+    flag = '<rect x="60" y="100" width="392" height="312" rx="40"/>'
+    dividers = '<path d="M60 204H452M60 308H452" fill="none"/>'
+    drawing = drawing_of(flag, dividers)
+    tiles = [
+        painted_mask(f'<rect x="60" y="{y}" width="392" height="104"/>') & painted_mask(flag) for y in (100, 204, 308)
+    ]
+    parts, stack = run(drawing)
+    assert len(stack) == 3
+    for tile in tiles:
+        stripe = best_match(stack, tile)
+        assert stripe.amodal_area < 1.15 * stripe.visible_area
+        assert iou(stripe.amodal, tile) > 0.9
+    # By the rank alone, a stripe would be continued under its neighbours.
+    parts = ClassicalSegmenter().segment(drawing)
+    grown = ClassicalCompleter(hide_evidence=None).complete(drawing, parts)
+    assert max(p.amodal_area / p.visible_area for p in grown) > 1.3

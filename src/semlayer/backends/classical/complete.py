@@ -120,6 +120,27 @@ class ClassicalCompleter:
     ellipse_max_growth: float = 3.0
     """The ellipse prior may at most multiply the visible area by this."""
     use_corners: bool = True
+    hide_evidence: float | None = 0.0
+    """A span of an outline is hidden under a neighbour that the provisional rank puts
+    above only where the depth evidence (junction and enclosure votes) for that neighbour
+    being above exceeds this, or, where that evidence is tied or absent, the
+    good-continuation votes exceed :attr:`hide_continuation`. Where the rank rests on its
+    tie-break alone (the stripes of a flag or a lantern, whose dividers meet the outline
+    in T-junctions that vote both ways alike), parts are left as they are seen instead of
+    being continued under their neighbours. ``None``: the rank alone decides. SVG input,
+    visible mIoU / PQ / amodal fully visible / partly hidden / order, ``cache/train6``:
+    rank alone 93.47 / 89.29 / 97.50 / 79.20 / 88.83; all votes above 1 (no evidence
+    test) 93.63 / 89.18 / 97.99 / 79.06 / 88.77; evidence above 0 and no continuation
+    test 93.65 / 89.36 / 98.26 / 79.41 / 88.54 (a microphone's head lost the band it
+    wears: its two halves were no longer continued under it into one ball); evidence above
+    0, else continuation above 0.5 / 1 / 1.4: 93.59 / 89.29 / 98.16 / 79.32 / 89.06, 93.69 /
+    89.45 / 98.18 / 79.48 / 89.14 (default), 93.69 / 89.44 / 98.18 / 79.41 / 89.14; evidence
+    above 0.5, else continuation above 1: 93.73 / 89.50 / 98.16 / 79.59 / 89.03.
+    ``cache/tune`` (100 cases, 6 and 14 px), rank alone -> default, SVG 90.0 / 84.9 / 97.8 /
+    78.3 / 89.3 -> 90.4 / 85.3 / 98.0 / 78.9 / 89.5, PNG 89.6 / 84.2 / 97.0 / 77.7 / 88.4 ->
+    90.1 / 84.7 / 97.2 / 78.5 / 88.4."""
+    hide_continuation: float = 1.0
+    """See :attr:`hide_evidence`."""
     hiding_in_order: bool = False
     """Also pass the good-continuation votes (:meth:`_hiding_votes`) on to the order stage
     as depth evidence. They pick which spans of an outline are hidden well (without them,
@@ -167,7 +188,7 @@ class ClassicalCompleter:
         entries: list[_End] = []
         blocks: dict[tuple[int, int], tuple[int, int]] = {}  # (part, block) -> (entry idx, exit idx)
         for i, c in contours.items():
-            self._ends(c, rank, w, exits, entries, blocks)
+            self._ends(c, rank, w, exits, entries, blocks, evidence, votes)
 
         # 4. Match exits to entries (good continuation), assemble completed outlines.
         # A bridge may run over upper parts and over the part's own stroke (the ink within
@@ -500,9 +521,11 @@ class ClassicalCompleter:
         return rank
 
     # -- 3 ---------------------------------------------------------------------------
-    def _ends(self, c, rank, w, exits, entries, blocks) -> None:
+    def _ends(self, c, rank, w, exits, entries, blocks, evidence=None, votes=None) -> None:
         i = c.part
-        hidden = [lab >= 0 and rank[lab] > rank[i] for _, _, lab in c.runs]
+        hidden = [
+            lab >= 0 and rank[lab] > rank[i] and self._hides(lab, i, evidence, votes) for _, _, lab in c.runs
+        ]
         # A visible span shorter than a couple of stroke widths between hidden spans gives
         # no reliable ends to continue from: treat it as hidden.
         k = len(c.runs)
@@ -543,6 +566,16 @@ class ClassicalCompleter:
             entries.append(_end_at(c, theta, i_entry, win, b, occl_after[b - 1]))
             exits.append(_end_at(c, theta, i_exit, -win, b, occl_after[b]))
             blocks[(i, b)] = (len(entries) - 1, len(exits) - 1)
+
+    def _hides(self, upper: int, lower: int, evidence, votes) -> bool:
+        """Whether part ``lower``'s outline may be hidden under the higher-ranked ``upper``
+        (see :attr:`hide_evidence`)."""
+        if self.hide_evidence is None or evidence is None or votes is None:
+            return True
+        net = float(evidence[upper, lower] - evidence[lower, upper])
+        if net > self.hide_evidence:
+            return True
+        return net >= 0.0 and float(votes[upper, lower] - votes[lower, upper]) > self.hide_continuation
 
     # -- 4 ---------------------------------------------------------------------------
     def _assemble(self, contours, exits, entries, blocks, room, w, touching=frozenset()):

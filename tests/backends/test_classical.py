@@ -446,3 +446,43 @@ def test_stripes_whose_order_only_the_tie_break_decides_are_not_continued_under_
     parts = ClassicalSegmenter().segment(drawing)
     grown = ClassicalCompleter(hide_evidence=None).complete(drawing, parts)
     assert max(p.amodal_area / p.visible_area for p in grown) > 1.3
+
+
+BLOB = '<path d="M100 256C100 120 200 90 256 150C312 90 412 120 412 256C412 380 330 420 256 420C182 420 100 380 100 256Z"/>'
+
+
+def test_a_part_whose_hollow_an_upper_part_fills_grows_over_the_hollow():
+    # Two lobes with a dip between them, and a disk sitting in the dip: the bridge under the
+    # disk leaves the dip open; the convexity prior fills it where the disk covers it.
+    disk = '<circle cx="256" cy="180" r="80"/>'
+    drawing = drawing_of(BLOB, disk)
+    parts = ClassicalSegmenter().segment(drawing)
+    truth = painted_mask(BLOB)
+    grown = max(ClassicalCompleter().complete(drawing, parts), key=lambda p: iou(p.amodal, truth))
+    bridged = max(ClassicalCompleter(hull=False).complete(drawing, parts), key=lambda p: iou(p.amodal, truth))
+    assert grown.method == "hull" and bridged.method == "bridge"
+    assert iou(bridged.amodal, truth) < 0.85
+    assert iou(grown.amodal, truth) > 0.97
+    # It grew only where the disk covers it: the dip above the disk stays outside.
+    assert not (grown.amodal & ~painted_mask(disk) & ~truth & ~drawing.ink).any()
+    # The outline is a ring of its visible spans, bridges and hull stretches, so the vector
+    # stage can still reuse the input's curves.
+    assert grown.outline is not None and len(grown.outline) == 1
+
+
+def test_a_shading_crescent_is_not_grown_under_the_body_beside_it():
+    # A crescent drawn over the left edge of a body: the body does not lie inside the
+    # crescent's convex hull, so the crescent is not grown under it.
+    body = '<path d="M256 100C380 100 420 200 420 270C420 360 340 420 256 420C172 420 92 360 92 270C92 200 132 100 256 100Z"/>'
+    crescent = '<path d="M256 100C132 100 92 200 92 270C92 360 172 420 256 420C190 380 160 330 160 270C160 200 190 130 256 100Z"/>'
+    drawing = drawing_of(body, crescent)
+    parts = ClassicalSegmenter().segment(drawing)
+    truth = painted_mask(crescent)
+
+    def crescent_part(**options):
+        out = ClassicalCompleter(**options).complete(drawing, parts)
+        return max(out, key=lambda p: iou(p.visible, truth))
+
+    assert crescent_part().amodal_area < 1.1 * crescent_part().visible_area
+    # Without the test that the upper part lies inside the hull, it would be.
+    assert crescent_part(hull_inside=0.0).amodal_area > 1.5 * crescent_part().visible_area

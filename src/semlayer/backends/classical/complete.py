@@ -18,7 +18,8 @@ read off the segmentation:
    matched to all entries by minimum bending energy (the good-continuation cue), so an
    object cut in two by an occluder comes back as one part.
 4. **Shape priors.** When the visible outline is an ellipse (a circle, most often), the
-   ellipse is the completion.
+   ellipse is the completion. Otherwise a bridged outline's concave pockets that upper parts
+   lying in its convex hull fill are filled (an iris in an eye, a screen in its frame).
 5. **Constraint.** A completion only grows into area the upper parts cover.
 """
 
@@ -98,9 +99,37 @@ class ClassicalCompleter:
     / 80.61 -> 91.73 / 86.95 / 97.07 / 76.79 / 81.19. 4 did better on tune6 and tune2 but
     cost ``cache/train6`` 0.17 of partly hidden mIoU; 2 lost fully visible mIoU on tune6
     (97.81)."""
-    hull: bool = False
-    """Also grow each bridged part to the convex hull of its visible outline, where upper
-    parts can hide it (the outline is then traced from the shape mask)."""
+    hull: bool = True
+    """Convexity prior: grow each bridged part towards the convex hull of its completed
+    outline (see :meth:`_hull_pockets`). Each concave pocket of the outline is closed by
+    its hull chord where what fills the pocket is upper parts that lie mostly inside the
+    hull (:attr:`hull_inside`) with depth evidence for being above (:attr:`hull_evidence`),
+    and the part's own stroke. The outline stays a ring of the visible spans, bridges and
+    chords, so the vector stage still reuses the input's curves along the visible spans.
+    SVG input, visible mIoU / PQ / amodal fully visible / partly hidden / order,
+    ``cache/train6``:
+
+    - no hull: 93.69 / 89.45 / 98.18 / 79.48 / 89.14 (fidelity 97.21);
+    - the hull grown under every upper part (the old form, traced from the mask): 93.55 /
+      89.19 / 96.97 / 81.30 / 89.09, fidelity 96.30 (shading crescents grown under the body
+      beside them; the traced outline reused no input curve);
+    - default (inside 0.6, evidence above 0.5): 93.70 / 89.44 / 98.14 / 79.48 -> **80.60** /
+      89.14, fidelity 97.24;
+    - inside 0.4 / 0.8 (evidence 0): 98.04 / 80.80 and 98.14 / 80.39 fully visible / partly
+      hidden; evidence above 0 / 1 / rank alone (inside 0.6): 98.11 / 80.56, 98.14 / 80.53,
+      97.96 / 80.73.
+
+    ``cache/tune`` (100 cases, 6 and 14 px), no hull -> default: SVG partly hidden 78.9 ->
+    79.3 (6 px 83.6 -> 83.4, 14 px 74.2 -> 75.2), PNG 78.5 -> 78.9; the other figures within
+    0.1, PNG fidelity 96.9 -> 96.7."""
+    hull_inside: float = 0.6
+    """Share of an upper part's visible area that must lie inside the convex hull for the
+    hull to grow under it. A part sitting in another's hollow (an iris in an eye, a screen in
+    a television's frame) lies inside the hollow part's hull; the body beside a shading
+    crescent does not lie inside the crescent's, and the crescent is not grown under it."""
+    hull_evidence: float | None = 0.5
+    """The hull grows only under upper parts whose net junction and enclosure evidence for
+    being above exceeds this (``None``: the provisional rank alone decides)."""
     extend_parallel: bool = True
     """Bars going under an occluder continue as deep as they stay hidden (see _extension)."""
     extension_depths: tuple[float, ...] = (0.25, 0.4)
@@ -227,8 +256,19 @@ class ClassicalCompleter:
         for members, rings, own_pts in objects:
             done.update(members)
             top = max(rank[m] for m in members)
-            region = (ranks > top) | np.logical_or.reduce([own_ink[m] for m in members])
-            out.append(self._build(parts, members, rings, own_pts, contours, region, w, shape))
+            mine = np.logical_or.reduce([own_ink[m] for m in members])
+            region = (ranks > top) | mine
+            hull_from = None
+            if self.hull:
+                uppers = [
+                    j for j in range(n)
+                    if j not in members and rank[j] > top and (
+                        self.hull_evidence is None
+                        or float(evidence[j, members].sum() - evidence[members, j].sum()) > self.hull_evidence
+                    )
+                ]
+                hull_from = (part_map, uppers, mine)
+            out.append(self._build(parts, members, rings, own_pts, contours, region, w, shape, hull_from))
         for i, p in enumerate(parts):
             if i in done:
                 continue
@@ -772,7 +812,7 @@ class ClassicalCompleter:
         return pts, _bending(pts, e.curvature, f.curvature)
 
     # -- 5 ---------------------------------------------------------------------------
-    def _build(self, parts, members, rings, own_pts, contours, room, w, shape) -> AmodalPart:
+    def _build(self, parts, members, rings, own_pts, contours, room, w, shape, hull_from=None) -> AmodalPart:
         visible = np.logical_or.reduce([parts[m].mask for m in members])
         method = "bridge" if own_pts is not None else "visible"
         if own_pts is not None and self.use_ellipse and len(own_pts) >= 12:
@@ -808,13 +848,12 @@ class ClassicalCompleter:
             ):
                 rings, method = seen, "visible"
                 shape_mask = seen_mask
-        if self.hull and method == "bridge":
-            hull = geo.fill_rings([geo.convex_hull(np.vstack(list(rings)))], shape)
-            grown = shape_mask | (hull & erode(room, w / 2.0))
-            if np.count_nonzero(grown & ~shape_mask) > w * w:
-                shape_mask = grown
-                rings = None
-                method = "hull"
+        if self.hull and method == "bridge" and hull_from is not None and len(rings) == 1:
+            ring = self._hull_pockets(rings[0], shape_mask, parts, *hull_from, w, shape)
+            if ring is not None:
+                grown = geo.fill_rings([ring], shape)
+                if np.count_nonzero(grown & ~shape_mask) > w * w:
+                    rings, shape_mask, method = [ring], grown | shape_mask, "hull"
         amodal = (dilate(shape_mask, w / 2.0 + 0.5) & (room | visible)) | visible
         ids = tuple(sorted(parts[m].id for m in members))
         return AmodalPart(
@@ -828,11 +867,122 @@ class ClassicalCompleter:
             method=method,
         )
 
+    def _hull_pockets(self, ring, shape_mask, parts, part_map, uppers, mine, w, shape) -> np.ndarray | None:
+        """``ring`` with its concave pockets filled where upper parts fill them, or None when
+        no pocket fills.
+
+        A pocket is the stretch of the ring between two consecutive vertices of its convex
+        hull, with the area between that stretch and the hull chord. The area may be taken
+        where it lies (half a stroke inside) in upper parts of ``uppers`` that have
+        :attr:`hull_inside` of their visible area inside the hull, or in ``mine`` (the
+        part's own stroke). A pocket all of which may be taken (but 3 %) is closed by its
+        chord; one of which only some may be taken gets the outline of what may be taken in
+        place of its stretch (a lobe of a lower part beside the upper one stays outside)."""
+        from scipy.spatial import ConvexHull, QhullError
+
+        ring = np.asarray(ring, dtype=np.float64)
+        if len(ring) < 8 or not uppers:
+            return None
+        try:
+            corners = np.sort(ConvexHull(ring).vertices)
+        except (QhullError, ValueError):
+            return None
+        hull = geo.fill_rings([ring[corners]], shape)
+        inside = [
+            j for j in uppers
+            if np.count_nonzero(parts[j].mask & hull) >= self.hull_inside * max(np.count_nonzero(parts[j].mask), 1)
+        ]
+        if not inside:
+            return None
+        under = np.isin(part_map, inside)
+        allowed = erode(under, w / 2.0) | mine | shape_mask
+        tight = erode(under | mine, w / 2.0) | shape_mask
+        n = len(ring)
+        pockets = []  # (a, b, idx, "chord" | "traced" | None)
+        partial = np.zeros(shape, dtype=bool)
+        for k, a in enumerate(corners):
+            b = corners[(k + 1) % len(corners)]
+            idx = np.arange(a, b if b > a else b + n) % n
+            kind = None
+            path = ring[np.append(idx, b)]
+            if len(idx) > 2 and abs(geo.signed_area(path)) > w * w:
+                pocket = geo.fill_rings([path], shape) & ~shape_mask
+                extra = np.count_nonzero(pocket)
+                taken = pocket & tight
+                if extra and np.count_nonzero(pocket & ~allowed) <= 0.03 * extra:
+                    kind = "chord"
+                elif np.count_nonzero(taken) > w * w:
+                    kind = "traced"
+                    partial |= taken
+            pockets.append((a, b, idx, kind))
+        if not any(kind for *_, kind in pockets):
+            return None
+        traced = self._traced_outline(shape_mask | partial, ring) if partial.any() else None
+        pieces: list[np.ndarray] = []
+        for a, b, idx, kind in pockets:
+            if kind == "chord":
+                steps = max(int(np.linalg.norm(ring[b] - ring[a])), 1)
+                t = np.linspace(0.0, 1.0, steps, endpoint=False)[:, None]
+                pieces.append(ring[a] + t * (ring[b] - ring[a]))
+                continue
+            if kind == "traced" and traced is not None:
+                stretch = _between(traced, ring[a], ring[b], 3.0 * _run_length_pts(ring[np.append(idx, b)]) + 4.0 * w)
+                if stretch is not None:
+                    pieces.append(stretch)
+                    continue
+            pieces.append(ring[idx])
+        out = np.vstack(pieces)
+        return out if geo.signed_area(out) > 0 else None
+
+    @staticmethod
+    def _traced_outline(mask: np.ndarray, like: np.ndarray) -> np.ndarray | None:
+        """The outline of ``mask``'s largest region (pixel centres inside, as
+        :func:`geo.fill_rings` fills), oriented as ``like``."""
+        from skimage.measure import find_contours
+
+        box = bbox(mask, 2)
+        if box is None:
+            return None
+        found = find_contours(mask[box].astype(np.float64), 0.5)
+        if not found:
+            return None
+        cc = max(found, key=len)
+        out = np.stack([cc[:, 1] + box[1].start + 0.5, cc[:, 0] + box[0].start + 0.5], axis=1)
+        if np.allclose(out[0], out[-1]):
+            out = out[:-1]
+        if len(out) < 8:
+            return None
+        if (geo.signed_area(out) > 0) != (geo.signed_area(like) > 0):
+            out = out[::-1]
+        return out
 
 def rank_map(part_map: np.ndarray, rank: np.ndarray) -> np.ndarray:
     """Provisional rank of the part visible at each pixel (-1 where none)."""
     lut = np.concatenate([[-1], rank])
     return lut[part_map + 1]
+
+
+def _run_length_pts(pts: np.ndarray) -> float:
+    return float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum())
+
+
+def _between(outline: np.ndarray, p: np.ndarray, q: np.ndarray, max_length: float) -> np.ndarray | None:
+    """The stretch of the closed ``outline`` from its vertex nearest ``p`` forward to its
+    vertex nearest ``q`` (``q``'s excluded), or None when either is more than 1.5 px off
+    the outline or the stretch is longer than ``max_length``."""
+    dp = np.linalg.norm(outline - p, axis=1)
+    dq = np.linalg.norm(outline - q, axis=1)
+    i, j = int(dp.argmin()), int(dq.argmin())
+    if dp[i] > 1.5 or dq[j] > 1.5:
+        return None
+    n = len(outline)
+    idx = np.arange(i, j if j > i else j + n) % n
+    if len(idx) < 2:
+        return None
+    stretch = outline[idx]
+    if _run_length_pts(np.vstack([stretch, outline[j]])) > max_length:
+        return None
+    return stretch
 
 
 def _runs(labels: np.ndarray, ring: np.ndarray, min_len: float) -> list[tuple[int, int, int]]:

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from semlayer.backends.classical.complete import ClassicalCompleter
+from semlayer.backends.classical.complete import ClassicalCompleter, _mean_width
 from semlayer.backends.classical.segment import ClassicalSegmenter
 from semlayer.stages.merge import merge_fragments
 from semlayer.stages.order import order_layers
@@ -486,3 +486,34 @@ def test_a_shading_crescent_is_not_grown_under_the_body_beside_it():
     assert crescent_part().amodal_area < 1.1 * crescent_part().visible_area
     # Without the test that the upper part lies inside the hull, it would be.
     assert crescent_part(hull_inside=0.0).amodal_area > 1.5 * crescent_part().visible_area
+
+
+def test_a_thin_shading_strip_is_not_grown_to_its_hull():
+    # The same layout with a crescent only about two strokes wide: its concavity is its
+    # shape. Even with the inside test off, the width gate keeps it as bridged.
+    body = '<path d="M256 100C380 100 420 200 420 270C420 360 340 420 256 420C172 420 92 360 92 270C92 200 132 100 256 100Z"/>'
+    crescent = '<path d="M256 100C132 100 92 200 92 270C92 360 172 420 256 420C182 410 102 360 102 270C102 200 142 110 256 100Z"/>'
+    drawing = drawing_of(body, crescent)
+    parts = ClassicalSegmenter().segment(drawing)
+    truth = painted_mask(crescent)
+    strip = max(parts, key=lambda p: iou(p.mask, truth))
+    assert _mean_width(strip.mask) < 2.5 * drawing.stroke_width
+
+    def strip_part(**options):
+        out = ClassicalCompleter(hull_inside=0.0, **options).complete(drawing, parts)
+        return max(out, key=lambda p: iou(p.visible, truth))
+
+    assert strip_part(hull_min_width=0.0).method == "hull"
+    kept = strip_part(hull_min_width=2.5)
+    assert kept.method == "bridge" and kept.amodal_area < 1.5 * kept.visible_area
+
+
+def test_mean_width_is_a_strips_width_and_a_discs_radius():
+    strip = np.zeros((200, 200), bool)
+    strip[50:60, 20:180] = True
+    assert abs(_mean_width(strip) - 10) < 1
+    yy, xx = np.mgrid[:200, :200]
+    disc = (yy - 100) ** 2 + (xx - 100) ** 2 <= 40**2
+    # Boundary pixels undercount a slanted edge's length, so a disc reads a little wide.
+    assert 40 <= _mean_width(disc) < 46
+    assert _mean_width(np.zeros((8, 8), bool)) == 0.0

@@ -107,7 +107,8 @@ class ClassicalCompleter:
     and the part's own stroke. The outline stays a ring of the visible spans, bridges and
     chords, so the vector stage still reuses the input's curves along the visible spans.
     SVG input, visible mIoU / PQ / amodal fully visible / partly hidden / order,
-    ``cache/train6``:
+    ``cache/train6`` (before the width gate, :attr:`hull_min_width`; rebuilt on 2026-12-19,
+    the same cases give 93.73 / 89.47 / 98.18 / 79.54 / 89.16 with no hull):
 
     - no hull: 93.69 / 89.45 / 98.18 / 79.48 / 89.14 (fidelity 97.21);
     - the hull grown under every upper part (the old form, traced from the mask): 93.55 /
@@ -130,6 +131,16 @@ class ClassicalCompleter:
     hull_evidence: float | None = 0.5
     """The hull grows only under upper parts whose net junction and enclosure evidence for
     being above exceeds this (``None``: the provisional rank alone decides)."""
+    hull_min_width: float = 2.5
+    """The hull grows only parts whose visible mean width (:func:`_mean_width`) is at least
+    this many stroke widths: a thin shading strip or crescent follows the body it lies on,
+    and its concavity is its shape, not a hidden pocket. Chosen on ``cache/train6`` and
+    ``cache/noto6`` (150 noto cases of the train split at 6 px, where shading strips are
+    common), SVG input, fully visible / partly hidden mIoU, gate 0 / 2 / 2.5 / 3 (hull off):
+    train6 98.14 / 80.66, 98.14 / 80.66, 98.15 / 80.61, 98.15 / 80.53 (98.18 / 79.54);
+    noto6 93.03 / 74.76, 93.26 / 74.78, 93.48 / 74.74, 93.60 / 74.70 (93.55 / 73.42).
+    ``cache/tune``, SVG / PNG partly hidden: 79.32 / 78.86 at 0, 79.21 / 78.77 at 2.5 (one or
+    two 14 px cases), fully visible unchanged, PQ +0.06 / +0.01, order +0.06 / +0.07."""
     extend_parallel: bool = True
     """Bars going under an occluder continue as deep as they stay hidden (see _extension)."""
     extension_depths: tuple[float, ...] = (0.25, 0.4)
@@ -259,7 +270,7 @@ class ClassicalCompleter:
             mine = np.logical_or.reduce([own_ink[m] for m in members])
             region = (ranks > top) | mine
             hull_from = None
-            if self.hull:
+            if self.hull and _mean_width(np.logical_or.reduce([parts[m].mask for m in members])) >= self.hull_min_width * w:
                 uppers = [
                     j for j in range(n)
                     if j not in members and rank[j] > top and (
@@ -1208,6 +1219,15 @@ def _relatable(e: _End, f: _End, max_angle: float) -> bool:
     c = chord / length
     limit = math.cos(math.radians(max_angle))
     return float(np.dot(e.tan, c)) >= limit and float(np.dot(f.tan, c)) >= limit
+
+
+def _mean_width(mask: np.ndarray) -> float:
+    """Twice the area over the count of boundary pixels: a strip's width, about a disc's
+    radius (a slanted edge has fewer boundary pixels than its length, up to 1/sqrt 2)."""
+    area = np.count_nonzero(mask)
+    if area == 0:
+        return 0.0
+    return 2.0 * area / max(np.count_nonzero(mask & ~erode(mask, 1)), 1)
 
 
 def _touch(a: np.ndarray, b: np.ndarray, min_contact: int = 8) -> bool:

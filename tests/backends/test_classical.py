@@ -517,3 +517,28 @@ def test_mean_width_is_a_strips_width_and_a_discs_radius():
     # Boundary pixels undercount a slanted edge's length, so a disc reads a little wide.
     assert 40 <= _mean_width(disc) < 46
     assert _mean_width(np.zeros((8, 8), bool)) == 0.0
+
+
+def test_hull_vertex_indices_are_qhulls_vertices():
+    from scipy.spatial import ConvexHull
+
+    from semlayer.backends.classical.shapes import hull_vertex_indices
+
+    rng = np.random.default_rng(3)
+    for k in range(200):
+        if k % 3 == 0:
+            pts = rng.normal(size=(int(rng.integers(3, 300)), 2)) * 100
+        elif k % 3 == 1:  # a noisy ring, most points on the hull
+            a = np.sort(rng.uniform(0, 2 * np.pi, 500))
+            pts = np.c_[np.cos(a), np.sin(a)] * (100 + rng.uniform(-3, 3, (500, 1))) + 256
+        else:  # integer points: ties, repeats and collinear runs
+            pts = np.round(rng.uniform(0, 40, size=(int(rng.integers(5, 200)), 2)))
+        got = hull_vertex_indices(pts)
+        want = np.sort(ConvexHull(pts).vertices)
+        # Of repeated points either copy may be the vertex.
+        assert np.array_equal(np.unique(pts[got], axis=0), np.unique(pts[want], axis=0))
+        assert len(got) == len(want)
+    # A square's edge midpoints are collinear, not vertices; a segment spans no area.
+    square = np.array([[0, 0], [1, 0], [2, 0], [2, 2], [0, 2], [0, 1]], float)
+    assert hull_vertex_indices(square).tolist() == [0, 2, 3, 4]
+    assert len(hull_vertex_indices(np.array([[0, 0], [1, 1], [2, 2], [3, 3]], float))) == 0

@@ -889,14 +889,11 @@ class ClassicalCompleter:
         part's own stroke). A pocket all of which may be taken (but 3 %) is closed by its
         chord; one of which only some may be taken gets the outline of what may be taken in
         place of its stretch (a lobe of a lower part beside the upper one stays outside)."""
-        from scipy.spatial import ConvexHull, QhullError
-
         ring = np.asarray(ring, dtype=np.float64)
         if len(ring) < 8 or not uppers:
             return None
-        try:
-            corners = np.sort(ConvexHull(ring).vertices)
-        except (QhullError, ValueError):
+        corners = geo.hull_vertex_indices(ring)
+        if len(corners) < 3:
             return None
         hull = geo.fill_rings([ring[corners]], shape)
         inside = [

@@ -229,6 +229,50 @@ def fill_rings(rings: list[np.ndarray], shape: tuple[int, int], *, evenodd: bool
     return out
 
 
+def hull_vertex_indices(points: np.ndarray) -> np.ndarray:
+    """Sorted indices of the exact convex hull's vertices among ``(N, 2)`` points (collinear
+    and repeated points left out), empty when the points span no area. The points inside the
+    polygon of 16 extreme points are dropped at once (Akl-Toussaint), the monotone chain
+    takes the rest; the same vertices as Qhull's, without importing ``scipy.spatial``."""
+    pts = np.asarray(points, dtype=np.float64)
+    if len(pts) < 3:
+        return np.zeros(0, dtype=np.intp)
+    keep = np.arange(len(pts))
+    ang = np.linspace(0.0, 2.0 * np.pi, 16, endpoint=False)
+    extreme = np.unique((pts @ np.stack([np.cos(ang), np.sin(ang)])).argmax(axis=0))
+    poly = pts[extreme]
+    if len(poly) >= 3:
+        centre = poly.mean(axis=0)
+        poly = poly[np.argsort(np.arctan2(poly[:, 1] - centre[1], poly[:, 0] - centre[0]))]
+        edge = np.roll(poly, -1, axis=0) - poly
+        # Strictly left of every edge of the counter-clockwise polygon: strictly inside.
+        cross = edge[None, :, 0] * (pts[:, None, 1] - poly[None, :, 1]) - edge[None, :, 1] * (pts[:, None, 0] - poly[None, :, 0])
+        keep = keep[~(cross > 1e-9).all(axis=1)]
+    order = keep[np.lexsort((keep, pts[keep, 1], pts[keep, 0]))]
+
+    xy = pts.tolist()  # plain floats: the loop below is several times faster on them
+
+    def half(seq: list[int]) -> list[int]:
+        out: list[int] = []
+        for i in seq:
+            px, py = xy[i]
+            while len(out) >= 2:
+                ax, ay = xy[out[-2]]
+                bx, by = xy[out[-1]]
+                if (bx - ax) * (py - ay) - (by - ay) * (px - ax) <= 0:
+                    out.pop()
+                else:
+                    break
+            out.append(i)
+        return out
+
+    seq = order.tolist()
+    chain = half(seq)[:-1] + half(seq[::-1])[:-1]
+    if len(chain) < 3:
+        return np.zeros(0, dtype=np.intp)
+    return np.unique(np.array(chain, dtype=np.intp))
+
+
 def convex_hull(points: np.ndarray, directions: int = 128) -> np.ndarray:
     """Convex hull of ``(N, 2)`` points as a ring of positive signed area.
 

@@ -470,12 +470,13 @@ def test_a_part_whose_hollow_an_upper_part_fills_grows_over_the_hollow():
     assert grown.outline is not None and len(grown.outline) == 1
 
 
-def test_a_shading_crescent_is_not_grown_under_the_body_beside_it():
-    # A crescent drawn over the left edge of a body: the body does not lie inside the
-    # crescent's convex hull, so the crescent is not grown under it.
-    body = '<path d="M256 100C380 100 420 200 420 270C420 360 340 420 256 420C172 420 92 360 92 270C92 200 132 100 256 100Z"/>'
-    crescent = '<path d="M256 100C132 100 92 200 92 270C92 360 172 420 256 420C190 380 160 330 160 270C160 200 190 130 256 100Z"/>'
-    drawing = drawing_of(body, crescent)
+BODY = '<path d="M256 100C380 100 420 200 420 270C420 360 340 420 256 420C172 420 92 360 92 270C92 200 132 100 256 100Z"/>'
+
+
+def _crescent_over_body(crescent: str):
+    """The drawing of a crescent over the left edge of BODY, its parts, and a function
+    completing them with options and returning the crescent's completed part."""
+    drawing = drawing_of(BODY, crescent)
     parts = ClassicalSegmenter().segment(drawing)
     truth = painted_mask(crescent)
 
@@ -483,6 +484,15 @@ def test_a_shading_crescent_is_not_grown_under_the_body_beside_it():
         out = ClassicalCompleter(**options).complete(drawing, parts)
         return max(out, key=lambda p: iou(p.visible, truth))
 
+    return drawing, max(parts, key=lambda p: iou(p.mask, truth)), crescent_part
+
+
+def test_a_shading_crescent_is_not_grown_under_the_body_beside_it():
+    # The body does not lie inside the crescent's convex hull, so the crescent is not grown
+    # under it.
+    _, _, crescent_part = _crescent_over_body(
+        '<path d="M256 100C132 100 92 200 92 270C92 360 172 420 256 420C190 380 160 330 160 270C160 200 190 130 256 100Z"/>'
+    )
     assert crescent_part().amodal_area < 1.1 * crescent_part().visible_area
     # Without the test that the upper part lies inside the hull, it would be.
     assert crescent_part(hull_inside=0.0).amodal_area > 1.5 * crescent_part().visible_area
@@ -491,20 +501,12 @@ def test_a_shading_crescent_is_not_grown_under_the_body_beside_it():
 def test_a_thin_shading_strip_is_not_grown_to_its_hull():
     # The same layout with a crescent only about two strokes wide: its concavity is its
     # shape. Even with the inside test off, the width gate keeps it as bridged.
-    body = '<path d="M256 100C380 100 420 200 420 270C420 360 340 420 256 420C172 420 92 360 92 270C92 200 132 100 256 100Z"/>'
-    crescent = '<path d="M256 100C132 100 92 200 92 270C92 360 172 420 256 420C182 410 102 360 102 270C102 200 142 110 256 100Z"/>'
-    drawing = drawing_of(body, crescent)
-    parts = ClassicalSegmenter().segment(drawing)
-    truth = painted_mask(crescent)
-    strip = max(parts, key=lambda p: iou(p.mask, truth))
+    drawing, strip, crescent_part = _crescent_over_body(
+        '<path d="M256 100C132 100 92 200 92 270C92 360 172 420 256 420C182 410 102 360 102 270C102 200 142 110 256 100Z"/>'
+    )
     assert _mean_width(strip.mask) < 2.5 * drawing.stroke_width
-
-    def strip_part(**options):
-        out = ClassicalCompleter(hull_inside=0.0, **options).complete(drawing, parts)
-        return max(out, key=lambda p: iou(p.visible, truth))
-
-    assert strip_part(hull_min_width=0.0).method == "hull"
-    kept = strip_part(hull_min_width=2.5)
+    assert crescent_part(hull_inside=0.0, hull_min_width=0.0).method == "hull"
+    kept = crescent_part(hull_inside=0.0, hull_min_width=2.5)
     assert kept.method == "bridge" and kept.amodal_area < 1.5 * kept.visible_area
 
 

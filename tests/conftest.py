@@ -45,3 +45,22 @@ def circle_behind_square() -> tuple[Drawing, str, str]:
     circle = '<circle cx="200" cy="256" r="110"/>'
     square = '<rect x="250" y="130" width="200" height="250"/>'
     return drawing_of(circle, square), circle, square
+
+
+@pytest.fixture
+def benchmark_script():
+    """A loader of the scripts under ``benchmarks/`` as modules: ``benchmark_script("name")``."""
+    import importlib.util
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent / "benchmarks"
+
+    def load(name: str):
+        spec = importlib.util.spec_from_file_location(name, root / f"{name}.py")
+        mod = importlib.util.module_from_spec(spec)
+        sys.modules.setdefault(name, mod)  # dataclasses look their module up
+        spec.loader.exec_module(mod)
+        return mod
+
+    return load

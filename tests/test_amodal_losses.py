@@ -1,6 +1,5 @@
 """The amodal loss breakdown (``benchmarks/amodal_losses.py``) on inputs whose answers are known."""
 
-import importlib.util
 from pathlib import Path
 
 import numpy as np
@@ -9,21 +8,14 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def _module():
-    spec = importlib.util.spec_from_file_location("amodal_losses", ROOT / "benchmarks" / "amodal_losses.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
 def _box(y0, y1, x0, x1, shape=(60, 60)):
     m = np.zeros(shape, dtype=bool)
     m[y0:y1, x0:x1] = True
     return m
 
 
-def test_false_positives_are_told_apart_by_where_they_lie():
-    kind = _module().false_positive_kind
+def test_false_positives_are_told_apart_by_where_they_lie(benchmark_script):
+    kind = benchmark_script("amodal_losses").false_positive_kind
     gt = np.stack([_box(0, 20, 0, 60), _box(30, 60, 0, 60)])
     left, right = _box(0, 20, 0, 25), _box(0, 20, 40, 60)
     assert kind(right, gt, left, 3.0) == "fragment, apart"
@@ -33,13 +25,13 @@ def test_false_positives_are_told_apart_by_where_they_lie():
     assert kind(_box(10, 40, 0, 60), gt, None, 3.0) == "mixed"
 
 
-def test_groups_share_the_loss_of_their_kind():
+def test_groups_share_the_loss_of_their_kind(benchmark_script):
     rows = [
         {"full": False, "method": "bridge", "amodal": 0.5, "visible": 0.9, "none": 0.4, "bound": 1.0, "hidden_recall": 0.2, "precision": 1.0},
         {"full": False, "method": "visible", "amodal": 0.9, "visible": 0.9, "none": 0.9, "bound": 0.9, "hidden_recall": None, "precision": None},
         {"full": True, "method": "visible", "amodal": 1.0, "visible": 1.0, "none": 1.0, "bound": 1.0, "hidden_recall": None, "precision": None},
     ]
-    s = _module().summarize([{"case": "a", "parts": rows, "false_positives": ["background", "mixed", "background"]}])
+    s = benchmark_script("amodal_losses").summarize([{"case": "a", "parts": rows, "false_positives": ["background", "mixed", "background"]}])
     bridge = s["groups"][("partly hidden", "bridge")]
     assert bridge["n"] == 1 and bridge["amodal"] == pytest.approx(0.5)
     assert bridge["loss"] == pytest.approx(0.5 / 0.6)
@@ -49,9 +41,9 @@ def test_groups_share_the_loss_of_their_kind():
     assert s["false_positives"] == {"background": 2, "mixed": 1}
 
 
-def test_breakdown_runs_on_a_benchmark_case():
+def test_breakdown_runs_on_a_benchmark_case(benchmark_script):
     folder = sorted(p for p in (ROOT / "benchmarks" / "dev").iterdir() if (p / "gt.svg").exists())[0]
-    out = _module()._case((str(folder), "svg"))
+    out = benchmark_script("amodal_losses")._case((str(folder), "svg"))
     assert out["parts"], "a dev case has matched parts"
     for row in out["parts"]:
         assert set(row) == {"full", "method", "amodal", "visible", "none", "bound", "hidden_recall", "precision"}

@@ -1,21 +1,11 @@
 """The order-weight evaluation (``benchmarks/order_weights.py``) on cases whose answers are known."""
 
-import importlib.util
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
-
-
-def _module():
-    spec = importlib.util.spec_from_file_location("order_weights", ROOT / "benchmarks" / "order_weights.py")
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules.setdefault("order_weights", mod)  # dataclasses look their module up
-    spec.loader.exec_module(mod)
-    return mod
 
 
 def _two_parts(mod, *, upper_is_inside: bool):
@@ -29,8 +19,8 @@ def _two_parts(mod, *, upper_is_inside: bool):
     return mod.CaseOrder("c", 2, (), tie, cues, 6.0, pairs)
 
 
-def test_accuracy_follows_the_weights():
-    mod = _module()
+def test_accuracy_follows_the_weights(benchmark_script):
+    mod = benchmark_script("order_weights")
     right, wrong = _two_parts(mod, upper_is_inside=True), _two_parts(mod, upper_is_inside=False)
     with_box = mod.accuracy([right, wrong], {"inside": 144.0})
     assert with_box == {"pairs": 2, "pooled": 0.5, "case_mean": 0.5}
@@ -41,8 +31,8 @@ def test_accuracy_follows_the_weights():
     assert mod.accuracy([right], {"inside": 0.001}, per_stroke_width_squared=True)["pooled"] == 0.0
 
 
-def test_settings_hold_the_defaults_and_each_cue_off():
-    mod = _module()
+def test_settings_hold_the_defaults_and_each_cue_off(benchmark_script):
+    mod = benchmark_script("order_weights")
     runs = mod.settings(["1,2,3,4"])
     labels = [r[0] for r in runs]
     assert labels[0] == "default" and "no hull" in labels and labels[-1] == "1,2,3,4"
@@ -51,10 +41,10 @@ def test_settings_hold_the_defaults_and_each_cue_off():
         mod.settings(["1,2"])
 
 
-def test_weight_evaluation_runs_on_a_benchmark_case():
+def test_weight_evaluation_runs_on_a_benchmark_case(benchmark_script):
     case = ROOT / "benchmarks" / "dev"
     first = sorted(p for p in case.iterdir() if (p / "gt.svg").exists())[0]
-    c = _module()._case((str(first), "svg"))
+    c = benchmark_script("order_weights")._case((str(first), "svg"))
     assert c.pairs, "a dev case has overlapping parts"
     assert set(c.cues) == {"evidence", "inside", "completed", "hull"}
     for m in c.cues.values():

@@ -11,7 +11,7 @@ from pathlib import Path
 from semlayer import registry
 from semlayer.config import PipelineConfig
 from semlayer.io.read import read_icon
-from semlayer.stages.complete import complete
+from semlayer.stages.complete import complete, settle
 from semlayer.stages.merge import merge_fragments
 from semlayer.stages.order import order_layers
 from semlayer.stages.rasterize import rasterize
@@ -73,6 +73,9 @@ def decompose(source: str | Path | bytes, *, config: PipelineConfig | None = Non
             merged, config=config.order, stroke_width=drawing.stroke_width, ink=drawing.ink
         )
         stack = [merged[i] for i in result.order]
+        # The completion backend may refine its completions now that the order is known
+        # (only where the parts above hide it: the drawing stays the same).
+        stack = settle(drawing, stack, backend=completer)
 
     # 6. Vectorize each completed part in the input's coordinates.
     with _timed(timings, "vectorize"):

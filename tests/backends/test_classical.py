@@ -544,3 +544,118 @@ def test_hull_vertex_indices_are_qhulls_vertices():
     square = np.array([[0, 0], [1, 0], [2, 0], [2, 2], [0, 2], [0, 1]], float)
     assert hull_vertex_indices(square).tolist() == [0, 2, 3, 4]
     assert len(hull_vertex_indices(np.array([[0, 0], [1, 1], [2, 2], [3, 3]], float))) == 0
+
+
+def test_a_dome_continues_under_the_far_half_of_a_saucer_it_never_touches():
+    # A dome behind a saucer drawn as two halves: the dome meets only the upper half, so no
+    # vote relates it to the lower half, which the provisional rank's area tie-break puts
+    # below the dome. The dome's circle runs under that half too.
+    dome = '<circle cx="256" cy="230" r="100"/>'
+    upper = '<path d="M36 300A220 70 0 0 1 476 300Z"/>'
+    lower = '<path d="M36 300A220 70 0 0 0 476 300Z"/>'
+    drawing = drawing_of(dome, lower, upper)
+    parts = ClassicalSegmenter().segment(drawing)
+    truth = painted_mask(dome)
+
+    def dome_part(**options):
+        return max(ClassicalCompleter(**options).complete(drawing, parts), key=lambda p: iou(p.amodal, truth))
+
+    assert dome_part(room_unrelated=False).method == "bridge"
+    assert iou(dome_part(room_unrelated=False).amodal, truth) < 0.65
+    assert dome_part().method == "ellipse" and iou(dome_part().amodal, truth) > 0.98
+    _, stack = run(drawing)
+    order = [stack.index(best_match(stack, painted_mask(e))) for e in (dome, lower, upper)]
+    assert order == sorted(order)
+
+
+NOTCHED = np.array([[100, 100], [100, 400], [400, 400], [400, 100], [300, 100], [300, 160], [200, 160], [200, 100]], float)
+"""The centre line of a square with a notch in its top edge (y down)."""
+
+
+def _notched_stack(cover: str):
+    """A notched square whose notch the convexity prior left open, under ``cover``, as the
+    completer returned them (method ``hull``), bottom to top."""
+    from semlayer.backends.classical import shapes as geo
+    from semlayer.types import AmodalPart
+
+    square = "M" + " ".join(f"{x:g} {y:g}" for x, y in NOTCHED) + "Z"
+    element = f'<path d="{square}"/>'
+    drawing = drawing_of(element, cover)
+    ring = NOTCHED if geo.signed_area(NOTCHED) > 0 else NOTCHED[::-1]
+    below, above = painted_mask(element), painted_mask(cover)
+    part = AmodalPart(
+        id=0, visible=below & ~above, amodal=below, fragments=(0,),
+        shape=geo.fill_rings([ring], drawing.shape), outline=(ring.copy(),), method="hull",
+    )
+    top = AmodalPart(id=1, visible=above, amodal=above, fragments=(1,), method="visible")
+    return drawing, part, top
+
+
+def test_settle_grows_a_hull_part_to_its_hull_under_the_parts_now_above_it():
+    from semlayer.stages.complete import settle
+
+    cover = '<rect x="170" y="60" width="160" height="140"/>'
+    drawing, part, top = _notched_stack(cover)
+    full = painted_mask('<rect x="100" y="100" width="300" height="300"/>')
+    assert iou(part.amodal, full) < 0.95
+    on = ClassicalCompleter(settle_hull=True)
+    grown, same = settle(drawing, [part, top], backend=on)
+    assert same is top
+    assert iou(grown.amodal, full) > 0.99
+    assert not (grown.amodal & ~part.amodal & ~top.amodal).any()  # added only under the cover
+    assert grown.outline is not None and len(grown.outline) == 1
+    # Nothing changes where the cover is not above, or with the option off.
+    assert settle(drawing, [top, part], backend=on)[1] is part
+    assert settle(drawing, [part, top], backend=ClassicalCompleter())[0] is part  # off by default
+
+
+def test_settle_keeps_a_part_whose_new_outline_would_show():
+    from semlayer.stages.complete import settle
+
+    # The cover hides only half of the notch: closing it would draw a stroke in the open.
+    drawing, part, top = _notched_stack('<rect x="170" y="60" width="80" height="140"/>')
+    grown = settle(drawing, [part, top], backend=ClassicalCompleter(settle_hull=True))[0]
+    assert not (grown.amodal & ~part.amodal & ~top.amodal).any()
+
+
+def test_settle_refuses_a_backend_that_grows_a_part_outside_the_parts_above_it():
+    from dataclasses import replace
+
+    from semlayer.stages.complete import settle
+
+    drawing, part, top = _notched_stack('<rect x="170" y="60" width="160" height="140"/>')
+
+    class Greedy:
+        def settle(self, drawing, stack):
+            return [replace(stack[0], amodal=np.ones_like(stack[0].amodal)), stack[1]]
+
+    with pytest.raises(ValueError, match="outside the parts above it"):
+        settle(drawing, [part, top], backend=Greedy())
+    # A backend without settle keeps the stack.
+    assert settle(drawing, [part, top], backend=object()) == [part, top]
+
+
+def test_the_ellipse_prior_may_cross_the_parts_own_face_along_its_visible_outline(monkeypatch):
+    # A knob more than half above a body: the ellipse fitted to its visible outline runs
+    # along that outline, where it may dip a pixel into the knob's own face (fits and
+    # rasterized strokes differ by that much). The test of where the ellipse may run counts
+    # the part's visible area as allowed, not only the upper parts and its own stroke.
+    import semlayer.backends.classical.complete as module
+
+    knob = '<circle cx="256" cy="140" r="32"/>'
+    drawing = drawing_of(knob, '<rect x="100" y="150" width="312" height="250" rx="20"/>')
+    parts = ClassicalSegmenter().segment(drawing)
+    seen = max(parts, key=lambda p: iou(p.mask, painted_mask(knob)))
+    calls = []
+    inside = module._inside_fraction
+
+    def spy(pts, allowed, w):
+        calls.append((len(pts), allowed))
+        return inside(pts, allowed, w)
+
+    monkeypatch.setattr(module, "_inside_fraction", spy)
+    out = ClassicalCompleter().complete(drawing, parts)
+    part = max(out, key=lambda p: iou(p.amodal, painted_mask(knob)))
+    assert part.method == "ellipse" and iou(part.amodal, painted_mask(knob)) > 0.97
+    rings = [allowed for n, allowed in calls if n >= 150]  # the ellipse ring, 2 pi r points
+    assert rings and all((allowed | ~seen.mask).all() for allowed in rings)

@@ -70,6 +70,13 @@ class _End:
 
 
 @dataclass(frozen=True)
+class _Seen:
+    """A part's visible mask, as :meth:`ClassicalCompleter._hull_pockets` reads parts."""
+
+    mask: np.ndarray
+
+
+@dataclass(frozen=True)
 class ClassicalCompleter:
     smooth_angle: float = 25.0
     """Degrees: a label change where the outline turns less than this passes smoothly."""
@@ -123,6 +130,13 @@ class ClassicalCompleter:
     ``cache/tune`` (100 cases, 6 and 14 px), no hull -> default: SVG partly hidden 78.9 ->
     79.3 (6 px 83.6 -> 83.4, 14 px 74.2 -> 75.2), PNG 78.5 -> 78.9; the other figures within
     0.1, PNG fidelity 96.9 -> 96.7."""
+    settle_hull: bool = False
+    """Once the order is known, grow parts the hull prior completed to their whole hull
+    under the parts above them (:meth:`settle`). Off by default: it trades fully visible
+    mIoU for partly hidden mIoU. SVG input, fully visible / partly hidden, off -> on:
+    ``cache/train6`` 98.14 / 80.67 -> 98.11 / 81.06, ``cache/noto6`` 93.43 / 74.71 -> 93.22 /
+    74.92, ``cache/tune`` 97.98 / 79.54 -> 97.89 / 79.92 (PNG 97.22 / 79.44 with it); where
+    the order is wrong, the part grows under parts that truly lie below it."""
     hull_inside: float = 0.6
     """Share of an upper part's visible area that must lie inside the convex hull for the
     hull to grow under it. A part sitting in another's hollow (an iris in an eye, a screen in
@@ -141,6 +155,14 @@ class ClassicalCompleter:
     noto6 93.03 / 74.76, 93.26 / 74.78, 93.48 / 74.74, 93.60 / 74.70 (93.55 / 73.42).
     ``cache/tune``, SVG / PNG partly hidden: 79.32 / 78.86 at 0, 79.21 / 78.77 at 2.5 (one or
     two 14 px cases), fully visible unchanged, PQ +0.06 / +0.01, order +0.06 / +0.07."""
+    room_unrelated: bool = True
+    """The ellipse prior may also run under parts that the provisional rank puts below but
+    that no vote relates to (the far half of a saucer, which the dome behind it never
+    touches: the rank's area tie-break puts the bigger part below). The order stage then
+    puts them above. Bridges keep to the parts ranked above: with them too, ``cache/train6``
+    (SVG) fell from 93.73 / 98.14 to 93.56 / 97.87 visible / fully visible mIoU. For the
+    ellipse alone: partly hidden 80.63 -> 80.67, the other figures unchanged (``cache/noto6``
+    and ``cache/tune``: unchanged)."""
     extend_parallel: bool = True
     """Bars going under an occluder continue as deep as they stay hidden (see _extension)."""
     extension_depths: tuple[float, ...] = (0.25, 0.4)
@@ -236,6 +258,16 @@ class ClassicalCompleter:
         # neighbour, but it is this part's outline).
         ranks = rank_map(part_map, rank)
         ink = drawing.ink
+
+        def unrelated_below(members, top):
+            """Parts the provisional rank puts below ``members`` that no vote relates to
+            them (see :attr:`room_unrelated`)."""
+            loose = [
+                j for j in range(n)
+                if j not in members and rank[j] < top and not any(votes[j, m] or votes[m, j] for m in members)
+            ]
+            return np.isin(part_map, loose) if loose else np.zeros(shape, dtype=bool)
+
         own_ink = {
             i: dilate(parts[i].face if parts[i].face is not None else parts[i].mask, w + 0.5) & ink
             for i in contours
@@ -269,17 +301,9 @@ class ClassicalCompleter:
             top = max(rank[m] for m in members)
             mine = np.logical_or.reduce([own_ink[m] for m in members])
             region = (ranks > top) | mine
-            hull_from = None
-            if self.hull and _mean_width(np.logical_or.reduce([parts[m].mask for m in members])) >= self.hull_min_width * w:
-                uppers = [
-                    j for j in range(n)
-                    if j not in members and rank[j] > top and (
-                        self.hull_evidence is None
-                        or float(evidence[j, members].sum() - evidence[members, j].sum()) > self.hull_evidence
-                    )
-                ]
-                hull_from = (part_map, uppers, mine)
-            out.append(self._build(parts, members, rings, own_pts, contours, region, w, shape, hull_from))
+            ellipse_room = region | unrelated_below(members, top) if self.room_unrelated else None
+            hull_from = self._hull_source(parts, members, rank, evidence, part_map, mine, w)
+            out.append(self._build(parts, members, rings, own_pts, contours, region, w, shape, hull_from, ellipse_room))
         for i, p in enumerate(parts):
             if i in done:
                 continue
@@ -309,6 +333,63 @@ class ClassicalCompleter:
             result.append(replace(a, above=above))
         result.sort(key=lambda a: a.id)
         return result
+
+    def _hull_source(self, parts, members, rank, evidence, part_map, mine, w):
+        """What :meth:`_hull_pockets` may grow ``members`` under, or None where the hull
+        prior does not apply (off, or a part thinner than :attr:`hull_min_width`)."""
+        if not self.hull or _mean_width(np.logical_or.reduce([parts[m].mask for m in members])) < self.hull_min_width * w:
+            return None
+        top = max(rank[m] for m in members)
+        uppers = [
+            j for j in range(len(parts))
+            if j not in members and rank[j] > top and (
+                self.hull_evidence is None
+                or float(evidence[j, members].sum() - evidence[members, j].sum()) > self.hull_evidence
+            )
+        ]
+        return part_map, uppers, mine
+
+    def settle(self, drawing: Drawing, stack: Sequence[AmodalPart]) -> list[AmodalPart]:
+        """Once the order is known (``stack`` bottom to top): each part the hull prior grew
+        (method ``hull``) grows to its whole convex hull where the parts now above it paint,
+        whichever they are (:meth:`_hull_pockets` with :attr:`hull_inside` 0; during
+        completion only the upper parts lying inside the hull that the provisional rank puts
+        above could fill a pocket). The drawing does not change: what is added lies under
+        upper parts. See :attr:`settle_hull`."""
+        if not (self.hull and self.settle_hull) or len(stack) < 2:
+            return list(stack)
+        w = float(drawing.stroke_width)
+        shape = drawing.shape
+        n = len(stack)
+        visible = [np.zeros(shape, dtype=bool) for _ in range(n)]
+        covered = np.zeros(shape, dtype=bool)
+        above = [covered] * n
+        for k in range(n - 1, -1, -1):
+            above[k] = covered.copy()
+            visible[k] = stack[k].amodal & ~covered
+            covered |= stack[k].amodal
+        part_map = np.full(shape, -1, dtype=np.int64)
+        for k, v in enumerate(visible):
+            part_map[v] = k
+        seen = [_Seen(v) for v in visible]
+        any_upper = replace(self, hull_inside=0.0)
+        out = list(stack)
+        for k, p in enumerate(stack):
+            if p.method != "hull" or p.shape is None or p.outline is None or len(p.outline) != 1 or not above[k].any():
+                continue
+            mine = p.visible & drawing.ink
+            ring = any_upper._hull_pockets(p.outline[0], p.shape, seen, part_map, list(range(k + 1, n)), mine, w, shape)
+            if ring is None:
+                continue
+            grown = geo.fill_rings([ring], shape)
+            painted = dilate(grown, w / 2.0)
+            if np.count_nonzero(painted & ~(above[k] | p.amodal)) > w:
+                continue  # the new outline would show: keep the part as it is
+            amodal = (painted & above[k]) | p.amodal
+            if np.count_nonzero(amodal & ~p.amodal) <= w * w:
+                continue
+            out[k] = replace(p, amodal=amodal, shape=grown, outline=(ring,))
+        return out
 
     def cue_votes(self, drawing: Drawing, parts: Sequence[VisiblePart]) -> dict[str, np.ndarray]:
         """The depth votes of step 2, one ``(n, n)`` matrix per cue (``[i, j]``: part i above
@@ -823,7 +904,7 @@ class ClassicalCompleter:
         return pts, _bending(pts, e.curvature, f.curvature)
 
     # -- 5 ---------------------------------------------------------------------------
-    def _build(self, parts, members, rings, own_pts, contours, room, w, shape, hull_from=None) -> AmodalPart:
+    def _build(self, parts, members, rings, own_pts, contours, room, w, shape, hull_from=None, ellipse_room=None) -> AmodalPart:
         visible = np.logical_or.reduce([parts[m].mask for m in members])
         method = "bridge" if own_pts is not None else "visible"
         if own_pts is not None and self.use_ellipse and len(own_pts) >= 12:
@@ -843,9 +924,15 @@ class ClassicalCompleter:
                     ring = geo.ellipse_points(ell)
                     if geo.signed_area(ring) < 0:
                         ring = ring[::-1]
-                    if _inside_fraction(ring, room, w) > 0.97:
+                    # The ellipse runs along the visible outline too: its stroke may cross
+                    # the part's own face there by the fit's tolerance.
+                    if _inside_fraction(ring, room | visible, w) > 0.97:
                         rings = [ring]
                         method = "ellipse"
+                    elif ellipse_room is not None and _inside_fraction(ring, ellipse_room | visible, w) > 0.97:
+                        rings = [ring]
+                        method = "ellipse"
+                        room = ellipse_room
         if own_pts is None and any(contours[m].holes for m in members if m in contours):
             method = "enclosed"
         shape_mask = geo.fill_rings(list(rings), shape)

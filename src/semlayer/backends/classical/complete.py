@@ -266,7 +266,11 @@ class ClassicalCompleter:
                 j for j in range(n)
                 if j not in members and rank[j] < top and not any(votes[j, m] or votes[m, j] for m in members)
             ]
-            return np.isin(part_map, loose) if loose else np.zeros(shape, dtype=bool)
+            if not loose:
+                return np.zeros(shape, dtype=bool)
+            lut = np.zeros(n + 1, dtype=bool)  # part_map's -1 reads the last entry
+            lut[loose] = True
+            return lut[part_map]
 
         own_ink = {
             i: dilate(parts[i].face if parts[i].face is not None else parts[i].mask, w + 0.5) & ink
@@ -301,7 +305,12 @@ class ClassicalCompleter:
             top = max(rank[m] for m in members)
             mine = np.logical_or.reduce([own_ink[m] for m in members])
             region = (ranks > top) | mine
-            ellipse_room = region | unrelated_below(members, top) if self.room_unrelated else None
+            # Computed only where the ellipse prior needs it (a lookup over the raster).
+            ellipse_room = (
+                (lambda region=region, members=members, top=top: region | unrelated_below(members, top))
+                if self.room_unrelated
+                else None
+            )
             hull_from = self._hull_source(parts, members, rank, evidence, part_map, mine, w)
             out.append(self._build(parts, members, rings, own_pts, contours, region, w, shape, hull_from, ellipse_room))
         for i, p in enumerate(parts):
@@ -929,10 +938,12 @@ class ClassicalCompleter:
                     if _inside_fraction(ring, room | visible, w) > 0.97:
                         rings = [ring]
                         method = "ellipse"
-                    elif ellipse_room is not None and _inside_fraction(ring, ellipse_room | visible, w) > 0.97:
-                        rings = [ring]
-                        method = "ellipse"
-                        room = ellipse_room
+                    elif ellipse_room is not None:
+                        wider = ellipse_room()
+                        if _inside_fraction(ring, wider | visible, w) > 0.97:
+                            rings = [ring]
+                            method = "ellipse"
+                            room = wider
         if own_pts is None and any(contours[m].holes for m in members if m in contours):
             method = "enclosed"
         shape_mask = geo.fill_rings(list(rings), shape)

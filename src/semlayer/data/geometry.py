@@ -294,11 +294,9 @@ def transform_commands(commands: Sequence[Command], placement: Placement) -> lis
 # skia-pathops (exact booleans) and skia (rasterization)
 
 
-def to_pathops(commands: Sequence[Command], *, fill_rule: str = "nonzero"):
-    """A ``pathops.Path`` of ``commands`` with the given SVG fill rule."""
-    import pathops
-
-    path = pathops.Path(fillType=_pathops_fill(fill_rule))
+def _replay(commands: Sequence[Command], path) -> None:
+    """Draw ``commands`` into ``path``: a ``pathops.Path`` or a ``skia.Path``, which share
+    the method names ``moveTo``, ``lineTo``, ``quadTo``, ``cubicTo`` and ``close``."""
     for letter, c in commands:
         if letter == "M":
             path.moveTo(*c)
@@ -312,6 +310,14 @@ def to_pathops(commands: Sequence[Command], *, fill_rule: str = "nonzero"):
             path.close()
         else:
             raise ValueError(f"unknown command {letter!r}")
+
+
+def to_pathops(commands: Sequence[Command], *, fill_rule: str = "nonzero"):
+    """A ``pathops.Path`` of ``commands`` with the given SVG fill rule."""
+    import pathops
+
+    path = pathops.Path(fillType=_pathops_fill(fill_rule))
+    _replay(commands, path)
     return path
 
 
@@ -373,19 +379,7 @@ def to_skia(commands: Sequence[Command], *, fill_rule: str = "nonzero"):
     import skia
 
     path = skia.Path()
-    for letter, c in commands:
-        if letter == "M":
-            path.moveTo(*c)
-        elif letter == "L":
-            path.lineTo(*c)
-        elif letter == "Q":
-            path.quadTo(*c)
-        elif letter == "C":
-            path.cubicTo(*c)
-        elif letter == "Z":
-            path.close()
-        else:
-            raise ValueError(f"unknown command {letter!r}")
+    _replay(commands, path)
     if fill_rule == "evenodd":
         path.setFillType(skia.PathFillType.kEvenOdd)
     elif fill_rule != "nonzero":

@@ -40,6 +40,7 @@ import numpy as np
 
 from semlayer.data.catalog import CatalogEntry
 from semlayer.data.geometry import Command, PaintSpec, close_subpaths, coverage, to_pathops, to_skia
+from semlayer.data.render import line_art_of_paths
 
 COMPLETION_VERSION = 1
 
@@ -144,20 +145,7 @@ def _mask(paths: list, sw: float, size: int) -> np.ndarray:
 
 def _line_art_rgb(paths: list, sw: float, size: int) -> np.ndarray:
     """RGB line art of skia paths (the drawing rules of :func:`semlayer.data.render.line_art`)."""
-    import skia
-
-    surface = skia.Surface(size, size)
-    canvas = surface.getCanvas()
-    canvas.clear(skia.ColorWHITE)
-    fill = skia.Paint(AntiAlias=True, Color=skia.ColorWHITE, Style=skia.Paint.kFill_Style)
-    stroke = skia.Paint(AntiAlias=True, Color=skia.ColorBLACK, Style=skia.Paint.kStroke_Style)
-    stroke.setStrokeWidth(sw)
-    stroke.setStrokeJoin(skia.Paint.kRound_Join)
-    stroke.setStrokeCap(skia.Paint.kRound_Cap)
-    for p in paths:
-        canvas.drawPath(p, fill)
-        canvas.drawPath(p, stroke)
-    gray = surface.makeImageSnapshot().toarray()[..., 1]
+    gray = line_art_of_paths(paths, sw, size)
     return np.repeat(gray[..., None], 3, axis=2)
 
 

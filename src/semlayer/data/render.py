@@ -98,6 +98,11 @@ def painted_masks(shapes: Shapes, stroke_width: float, size: int) -> np.ndarray:
 
 def line_art(shapes: Shapes, stroke_width: float, size: int) -> np.ndarray:
     """Line drawing: white fills, black strokes, paint order; uint8 ``(size, size)``, 255 = white."""
+    return line_art_of_paths(_skia_paths(shapes), stroke_width, size)
+
+
+def line_art_of_paths(paths: Sequence, stroke_width: float, size: int) -> np.ndarray:
+    """:func:`line_art` of ``skia.Path`` objects, bottom to top."""
     import skia
 
     surface = skia.Surface(size, size)
@@ -108,7 +113,7 @@ def line_art(shapes: Shapes, stroke_width: float, size: int) -> np.ndarray:
     stroke.setStrokeWidth(stroke_width)
     stroke.setStrokeJoin(skia.Paint.kRound_Join)
     stroke.setStrokeCap(skia.Paint.kRound_Cap)
-    for path in _skia_paths(shapes):
+    for path in paths:
         canvas.drawPath(path, fill)
         if stroke_width > 0:
             canvas.drawPath(path, stroke)

@@ -10,7 +10,10 @@ visible masks). For each pair of matched parts whose true amodal masks overlap
 ``junction``, ``continuation``) is summed over the two parts' fragments: a net vote for the
 truly upper part is right, against it wrong. Printed per cue: pairs it votes on, right,
 wrong, share right; then the final order's share right over all pairs, over the pairs no
-order-evidence cue (enclosure, junction) votes on, and over those where it votes wrong.
+order-evidence cue (enclosure, junction) votes on, and over those where it votes wrong; and
+apart over the pairs whose true shapes overlap only along a seam (no pixel of the overlap
+lies deeper than 0.75 stroke widths inside it: two parts that abut, whose order changes
+nothing in the drawing since both strokes are black) and over the others.
 Tuning data only: never choose anything on the evaluation sets with it.
 """
 
@@ -22,11 +25,13 @@ import sys
 from pathlib import Path
 
 CUES = ("enclosure", "junction", "continuation")
+SEAM_DEPTH = 0.75  # stroke widths: an overlap no deeper than this is a shared seam
 
 
 def _pairs(task: tuple[str, str]) -> list[dict]:
     folder, kind = task
     from semlayer.backends.classical.complete import ClassicalCompleter
+    from semlayer.backends.classical.masks import erode
     from semlayer.backends.classical.segment import ClassicalSegmenter
     from semlayer.config import PipelineConfig
     from semlayer.data.cases import load_case
@@ -56,7 +61,8 @@ def _pairs(task: tuple[str, str]) -> list[dict]:
             name: float(sum(m[x, y] - m[y, x] for x in f_hi for y in f_lo if x < len(m) and y < len(m)))
             for name, m in cues.items()
         }
-        rows.append({"case": Path(folder).name, "ok": p_lo < p_hi, **net})
+        seam_only = not erode(truth[lo] & truth[hi], SEAM_DEPTH * drawing.stroke_width).any()
+        rows.append({"case": Path(folder).name, "ok": p_lo < p_hi, "seam_only": bool(seam_only), **net})
     return rows
 
 
@@ -79,6 +85,10 @@ def summarize(rows: list[dict]) -> dict:
     against = [r for r, e in zip(rows, evidence) if e < -eps]
     out["order_right_no_evidence"] = {"pairs": len(silent), "share": share(silent)}
     out["order_right_evidence_wrong"] = {"pairs": len(against), "share": share(against)}
+    seam = [r for r in rows if r.get("seam_only")]
+    faces = [r for r in rows if not r.get("seam_only")]
+    out["order_right_seam_only"] = {"pairs": len(seam), "share": share(seam)}
+    out["order_right_overlapping_faces"] = {"pairs": len(faces), "share": share(faces)}
     return out
 
 

@@ -135,7 +135,7 @@ def test_an_internal_error_is_reported_per_icon_and_exits_1(library, tmp_path, m
     "args, message",
     [
         (["/no/such/icons"], "no such file or folder"),
-        (["EMPTY"], "no SVG, PNG or JPEG files in"),
+        (["EMPTY"], "no icon files (SVG, SVGZ, PNG, JPEG, GIF, BMP, WebP, TIFF) in"),
         (["-"], "not stdin"),
     ],
 )
@@ -158,3 +158,28 @@ def test_collect_names_outputs_by_relative_path(library):
     (library / "a.png").write_bytes(b"x")
     with pytest.raises(InputError, match="would both write a.svg"):
         collect([str(library)])
+
+
+def test_compressed_svgs_and_other_bitmaps_are_found_and_decomposed(tmp_path):
+    import gzip
+    import io
+
+    import numpy as np
+    from PIL import Image
+
+    root = tmp_path / "icons"
+    root.mkdir()
+    (root / "a.svgz").write_bytes(gzip.compress(CIRCLE_BEHIND_SQUARE))
+    yy, xx = np.mgrid[0:512, 0:512]
+    ring = np.where(np.abs(np.hypot(yy - 256, xx - 256) - 150) < 5, 0, 255).astype(np.uint8)
+    buf = io.BytesIO()
+    Image.fromarray(ring).save(buf, format="WEBP", lossless=True)
+    (root / "b.webp").write_bytes(buf.getvalue())
+    Image.fromarray(ring).save(root / "c.gif")
+    assert sorted(t.name for t in collect([str(root)])) == ["a", "b", "c"]
+    out = tmp_path / "out"
+    assert main(["batch", str(root), "-o", str(out), "-q"]) == 0
+    items = {i["output"]: i for i in summary_of(out)["items"]}
+    assert set(items) == {"a.svg", "b.svg", "c.svg"}
+    assert all(i["status"] == "ok" for i in items.values())
+    assert items["a.svg"]["parts"] == 2 and min(i["fidelity"] for i in items.values()) > 0.95

@@ -77,10 +77,24 @@ def test_png_input_gives_the_same_layers(icon_file, tmp_path):
     assert iou(ink_of(out_png.read_bytes()), ink_of(out_svg.read_bytes())) > 0.93
 
 
+def test_svgz_input_gives_the_same_output_and_is_left_as_it_was(icon_file, tmp_path):
+    import gzip
+
+    packed = tmp_path / "icon.svgz"
+    packed.write_bytes(gzip.compress(ICON, mtime=0))
+    before = packed.read_bytes()
+    out_svg, out_svgz = tmp_path / "a.svg", tmp_path / "b.svg"
+    assert main(["decompose", str(icon_file), "-o", str(out_svg), "-q"]) == 0
+    assert main(["decompose", str(packed), "-o", str(out_svgz), "-q"]) == 0
+    assert out_svgz.read_bytes() == out_svg.read_bytes()
+    assert packed.read_bytes() == before
+
+
 @pytest.mark.parametrize(
     "content,message",
     [
         (b"<svg xmlns='http://www.w3.org/2000/svg' viewBox='0 0 10 10'><circle", "malformed SVG"),
+        (b"\x1f\x8b\x08\x00" + b"\x00" * 30, "not a valid gzip file"),
         (svg_string('<rect width="5" height="5" stroke="none" fill="#fff"/>'), "draws nothing"),
         (b"\x89PNG\r\n\x1a\nthis is not really a png", "not a readable image"),
         (b"", "empty"),

@@ -226,3 +226,57 @@ def test_black_strokes_around_large_grey_fills_are_not_stretched():
     cov[60:63, 4:60] = 0.35
     icon = read_icon(png_bytes(((1 - cov) * 255).round().astype(np.uint8)))
     assert np.allclose(icon.image, cov, atol=1.5 / 255)
+
+
+# --- Compressed SVG (.svgz) and the other bitmap formats icon libraries ship -------------
+
+def test_svgz_reads_as_the_svg_it_compresses(tmp_path):
+    import gzip
+
+    svg = svg_string('<circle cx="20" cy="20" r="12" fill="none" stroke="#000" stroke-width="2"/>', view_box="0 0 40 40")
+    plain = read_icon(svg)
+    path = tmp_path / "icon.svgz"
+    path.write_bytes(gzip.compress(svg))
+    packed = read_icon(path)
+    assert packed.kind == "svg" and packed.view_box == plain.view_box
+    assert packed.svg_bytes == plain.svg_bytes and packed.stroke_width_user == plain.stroke_width_user
+
+
+def test_svgz_bombs_truncated_and_foreign_content_are_refused(tmp_path):
+    import gzip
+
+    from semlayer.config import RasterConfig
+
+    svg = svg_string('<rect width="10" height="10"/>')
+    bomb = gzip.compress(svg[:-6] + b"<desc>" + b" " * 2_000_000 + b"</desc></svg>")
+    assert len(bomb) < 10_000
+    small = RasterConfig(max_input_bytes=1_000_000)
+    with pytest.raises(InputError, match="expands to over 1,000,000 bytes"):
+        read_icon(bomb, config=small)
+    with pytest.raises(InputError, match="truncated"):
+        read_icon(gzip.compress(svg)[:-12])
+    with pytest.raises(InputError, match="not a valid gzip"):
+        read_icon(b"\x1f\x8b" + b"\x00" * 40)
+    with pytest.raises(InputError, match="not an SVG"):
+        read_icon(gzip.compress(png_bytes(np.zeros((16, 16), np.uint8))))
+    with pytest.raises(InputError, match="compressed file is empty"):
+        read_icon(gzip.compress(b"   "))
+
+
+@pytest.mark.parametrize("fmt,options", [("GIF", {}), ("BMP", {}), ("TIFF", {}), ("WEBP", {"lossless": True})])
+def test_gif_bmp_tiff_and_webp_read_like_the_png(fmt, options):
+    yy, xx = np.mgrid[0:64, 0:64]
+    ring = np.abs(np.hypot(yy - 32, xx - 32) - 20) < 3
+    grey = np.where(ring, 0, 255).astype(np.uint8)
+    want = read_icon(png_bytes(grey)).image
+    buf = io.BytesIO()
+    Image.fromarray(grey).save(buf, format=fmt, **options)
+    got = read_icon(buf.getvalue())
+    assert got.kind == "raster" and got.view_box == (0.0, 0.0, 64.0, 64.0)
+    np.testing.assert_array_equal(got.image, want)
+
+
+def test_a_broken_gif_is_one_line_error():
+    with pytest.raises(InputError, match="not a readable image") as info:
+        read_icon(b"GIF89a" + b"\x00" * 30)
+    assert "\n" not in str(info.value)

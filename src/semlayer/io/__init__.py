@@ -1,1 +1,1 @@
-"""Reading icons (SVG, PNG, JPEG) and writing layered SVGs, reports and previews."""
+"""Reading icons (SVG, SVGZ and bitmaps) and writing layered SVGs, reports and previews."""

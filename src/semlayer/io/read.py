@@ -1,4 +1,5 @@
-"""Read an icon file (SVG, PNG, JPEG) into a :class:`~semlayer.types.SourceIcon`."""
+"""Read an icon file (SVG or gzip-compressed SVGZ; PNG, JPEG, GIF, BMP, WebP or TIFF) into a
+:class:`~semlayer.types.SourceIcon`."""
 
 from __future__ import annotations
 
@@ -16,6 +17,13 @@ from semlayer.types import SourceIcon
 
 _PNG = b"\x89PNG\r\n\x1a\n"
 _JPEG = b"\xff\xd8\xff"
+_GZIP = b"\x1f\x8b"
+_BITMAPS = {
+    # the other bitmap formats icon libraries ship, by their first bytes (Pillow reads them)
+    "gif": (b"GIF87a", b"GIF89a"),
+    "bmp": (b"BM",),
+    "tiff": (b"II*\x00", b"MM\x00*"),
+}
 _NUMBER = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?")
 
 
@@ -49,24 +57,54 @@ def read_bytes(source: str | Path | bytes, *, max_bytes: int) -> tuple[bytes, st
 
 
 def sniff(data: bytes, name: str) -> str:
-    """``"png"``, ``"jpeg"`` or ``"svg"`` from the content (the name is only a hint)."""
+    """``"svg"``, ``"png"``, ``"jpeg"``, ``"gif"``, ``"bmp"``, ``"tiff"`` or ``"webp"`` from
+    the content (the name is only a hint)."""
     if data.startswith(_PNG):
         return "png"
     if data.startswith(_JPEG):
         return "jpeg"
+    if data[:4] == b"RIFF" and data[8:12] == b"WEBP":
+        return "webp"
+    for kind, magics in _BITMAPS.items():
+        if data.startswith(magics):
+            return kind
     head = data[:4096].lstrip(b"\xef\xbb\xbf").lstrip()
     if head.startswith(b"<") or name.lower().endswith((".svg", ".xml")):
         return "svg"
     suffix = name.lower().rsplit(".", 1)[-1] if "." in name else ""
-    if suffix in ("png", "jpg", "jpeg", "gif", "bmp", "webp"):
+    if suffix in ("png", "jpg", "jpeg", "gif", "bmp", "webp", "tif", "tiff"):
         raise InputError(f"{name}: not a valid {suffix.upper()} image (unrecognised content)")
-    raise InputError(f"{name}: unrecognised file format (expected SVG, PNG or JPEG)")
+    raise InputError(f"{name}: unrecognised file format (expected SVG, SVGZ, PNG, JPEG, GIF, BMP, WebP or TIFF)")
+
+
+def gunzip(data: bytes, name: str, *, max_bytes: int) -> bytes:
+    """The content of a gzip file (an ``.svgz``), refused when it expands to more than
+    ``max_bytes`` (a decompression bomb) or is not a whole gzip stream."""
+    import zlib
+
+    inflater = zlib.decompressobj(16 + zlib.MAX_WBITS)
+    try:
+        out = inflater.decompress(data, max_bytes + 1)
+    except zlib.error as exc:
+        raise InputError(f"{name}: not a valid gzip file ({exc})") from None
+    if len(out) > max_bytes or inflater.unconsumed_tail:
+        raise InputError(f"{name}: compressed file expands to over {max_bytes:,} bytes")
+    if not inflater.eof:
+        raise InputError(f"{name}: gzip file is truncated")
+    if not out.strip():
+        raise InputError(f"{name}: compressed file is empty")
+    return out
 
 
 def read_icon(source: str | Path | bytes, *, config: RasterConfig | None = None) -> SourceIcon:
     """Read an SVG or bitmap icon. Raises :class:`InputError` on any unusable input."""
     config = config or RasterConfig()
     data, name = read_bytes(source, max_bytes=config.max_input_bytes)
+    if data.startswith(_GZIP):
+        data = gunzip(data, name, max_bytes=config.max_input_bytes)
+        head = data[:4096].lstrip(b"\xef\xbb\xbf").lstrip()
+        if not head.startswith(b"<"):
+            raise InputError(f"{name}: compressed file is not an SVG")
     kind = sniff(data, name)
     try:
         if kind == "svg":

@@ -39,6 +39,7 @@ def test_decompose_writes_a_layered_svg_report_and_preview(icon_file, tmp_path, 
     paths = [e for e in root.iter() if e.tag.endswith("path")]
     assert len(paths) == 3
     assert all(p.attrib["data-part"] for p in paths)
+    assert [p.attrib["id"] for p in paths] == [f'part-{p.attrib["data-part"]}' for p in paths]
     assert all(p.attrib["stroke-linejoin"] == "round" and p.attrib["stroke-linecap"] == "round" for p in paths)
     assert {p.attrib["fill"] for p in paths} == {"#fff"}
     # Rendering the output reproduces the input drawing.

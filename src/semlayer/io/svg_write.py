@@ -3,7 +3,8 @@
 - The root ``<svg>`` keeps the input's viewBox.
 - Each part is exactly one ``<path>`` with a ``data-part`` attribute (its id), listed bottom
   to top in document order; the area the element paints (fill plus stroke) is the part's
-  complete shape.
+  complete shape. Its ``id`` is ``part-<id>``: design tools show it as the layer's name,
+  and style sheets and animations address the part by it.
 - It draws like the input: white fill (none for open strokes), black stroke of the measured
   stroke width, round joins and caps.
 """
@@ -86,7 +87,7 @@ def layered_svg(icon: LayeredIcon, *, decimals: int | None = None) -> str:
         if layer.path.filled:
             # An all-ink part given by its exact outline: painted by its fill alone.
             lines.append(
-                f'  <path data-part="{layer.part.id}" data-kind={quoteattr(layer.part.kind)} '
+                f'  <path id="part-{layer.part.id}" data-part="{layer.part.id}" data-kind={quoteattr(layer.part.kind)} '
                 f'fill="#000"{rule} stroke="none" d="{d}"/>'
             )
             continue
@@ -97,7 +98,7 @@ def layered_svg(icon: LayeredIcon, *, decimals: int | None = None) -> str:
         else:
             fill = "#000" if layer.part.kind == "thin" else "#fff"
         lines.append(
-            f'  <path data-part="{layer.part.id}" data-kind={quoteattr(layer.part.kind)} '
+            f'  <path id="part-{layer.part.id}" data-part="{layer.part.id}" data-kind={quoteattr(layer.part.kind)} '
             f'fill="{fill}"{rule} stroke="#000" stroke-width="{sw}" '
             f'stroke-linejoin="round" stroke-linecap="round" d="{d}"/>'
         )

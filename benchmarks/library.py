@@ -8,7 +8,7 @@ for example on Iconify's lucide set (stroked, 24-unit icons), fetched with
     python benchmarks/library.py cache/smoke/lucide/package/icons.json --limit 200
 
 Each icon (``currentColor`` drawn black) is decomposed from its SVG bytes, the layered output
-is rendered on the same canvas, and fidelity is the IoU of the two renderings' dark pixels
+is rendered on the same canvas (against the icon's drawing once its animations, if any, end), and fidelity is the IoU of the two renderings' dark pixels
 (coverage >= 0.5). With ``--png PX`` each icon is first rendered to a PNG of ``PX`` pixels
 and that bitmap is decomposed; fidelity still compares with the SVG's own drawing. Printed: icons, failures (with their messages), fidelity mean / median
 and how many icons fall below 0.9 and 0.95, median seconds per icon (``jobs`` processes),
@@ -41,6 +41,21 @@ def _png_of(data: bytes, view_box: tuple[float, float, float, float], size: int)
     return buf.getvalue()
 
 
+def _settled(data: bytes) -> bytes:
+    """``data`` with its SMIL animations applied as they end (unchanged without any)."""
+    if b"<animate" not in data and b"<set" not in data:
+        return data
+    import xml.etree.ElementTree as ET
+
+    from semlayer.io.smil import settle_animations
+    from semlayer.io.svg_safe import SVG_NS
+
+    ET.register_namespace("", SVG_NS)
+    root = ET.fromstring(data)
+    settle_animations(root, [])
+    return ET.tostring(root)
+
+
 def _one(task: tuple) -> dict:
     name, svg = task[:2]
     png = task[2] if len(task) > 2 else 0
@@ -48,7 +63,9 @@ def _one(task: tuple) -> dict:
     from semlayer.stages.rasterize import make_canvas, render_svg
 
     data = svg.encode()
-    black = data.replace(b"currentColor", b"#000")
+    # The icon as it is displayed: currentColor black, and animations as they end (the
+    # reader settles them so; a static render of the document alone may draw nothing).
+    black = _settled(data.replace(b"currentColor", b"#000"))
     view_box = tuple(float(v) for v in svg.split('viewBox="', 1)[1].split('"', 1)[0].split())
     source = _png_of(black, view_box, png) if png else data
     start = time.perf_counter()

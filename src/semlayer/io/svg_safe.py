@@ -10,7 +10,8 @@ themselves, and copies that would grow the document past :data:`MAX_ELEMENTS`, a
 
 Style sheets (``<style>``, as design tools export them: ``.cls-1{fill:none;stroke:#000}``)
 are inlined into each element's ``style`` attribute, so that every reader of the tree (the
-renderer, the stroke-width reader, the curve reader) sees the same paint.
+renderer, the stroke-width reader, the curve reader) sees the same paint. SMIL animations are
+settled to the drawing they end on (:mod:`semlayer.io.smil`).
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ import re
 import xml.etree.ElementTree as ET
 
 from semlayer.errors import InputError
+from semlayer.io.smil import settle_animations
 
 SVG_NS = "http://www.w3.org/2000/svg"
 XLINK_NS = "http://www.w3.org/1999/xlink"
@@ -65,6 +67,7 @@ def parse_svg(data: bytes, *, images: bool = False) -> tuple[ET.Element, list[st
     if problems:
         raise InputError("unsafe or unsupported SVG: " + "; ".join(sorted(set(problems))))
     inline_css(root, warnings)
+    settle_animations(root, warnings)
     expand_uses(root, warnings)
     resolve_switches(root)
     normalise_colours(root)

@@ -1,0 +1,178 @@
+"""SMIL animations (``<animate>``, ``<set>``, ``<animateTransform>``) settled to the drawing
+they leave behind.
+
+Animated icon sets (Iconify's line-md, for one) draw their strokes in: the static document
+hides them (``stroke-dashoffset`` equal to the dash, ``opacity="0"``) and frozen animations
+reveal them. A static renderer ignores the animations and sees little or nothing, while a
+browser shows the whole icon once the animations end. So the reader applies each frozen
+animation's last value to its target and removes the animation elements, and every reader of
+the tree (renderer, stroke-width reader, curve reader) sees the icon as it ends up.
+
+Which value wins follows SMIL's priority: of the animations of one attribute that still hold
+a value at the end (frozen, or active for ever), the one that began last. Begin times are the
+first offset of a ``begin`` list that resolves (clock values, and ``id.begin`` / ``id.end``
+with an offset, followed through other animations); an animation that waits for an event
+(``click``, ``indefinite``) never starts, and one that repeats for ever keeps no single
+value, so both leave the document's own value.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import xml.etree.ElementTree as ET
+
+ANIMATIONS = {"animate", "set", "animateTransform", "animateColor", "animateMotion"}
+_CLOCK = re.compile(r"^\s*([+-]?\d*\.?\d+(?:[eE][+-]?\d+)?)\s*(h|min|s|ms)?\s*$")
+_SYNC = re.compile(r"^\s*([A-Za-z_][\w:-]*(?:\.[\w:-]+)*?)\.(begin|end)\s*(?:([+-])\s*(.+?))?\s*$")
+_UNIT = {"h": 3600.0, "min": 60.0, "s": 1.0, "ms": 0.001, None: 1.0}
+MAX_DEPTH = 32
+
+
+def _local(tag: object) -> str:
+    return tag.rsplit("}", 1)[-1] if isinstance(tag, str) else ""
+
+
+def clock_seconds(value: str | None) -> float | None:
+    """A SMIL clock value in seconds (``2s``, ``300ms``, ``1.5``, ``1min``); full and partial
+    clock forms ``hh:mm:ss`` too. ``None`` when it is not one."""
+    if value is None:
+        return None
+    m = _CLOCK.match(value)
+    if m:
+        return float(m.group(1)) * _UNIT[m.group(2)]
+    parts = value.strip().split(":")
+    if 2 <= len(parts) <= 3:
+        try:
+            nums = [float(p) for p in parts]
+        except ValueError:
+            return None
+        total = 0.0
+        for n in nums:
+            total = total * 60.0 + n
+        return total
+    return None
+
+
+class _Timing:
+    def __init__(self, root: ET.Element) -> None:
+        self.ids = {el.get("id"): el for el in root.iter() if el.get("id")}
+        self._begin: dict[int, float | None] = {}
+
+    def duration(self, el: ET.Element) -> float | None:
+        """Active duration in seconds; ``math.inf`` when it never ends by itself (no
+        ``dur`` on a ``<set>``, ``dur="indefinite"``); ``None`` when it repeats for ever."""
+        if el.get("repeatCount", "").strip() == "indefinite" or el.get("repeatDur", "").strip() == "indefinite":
+            return None
+        dur = clock_seconds(el.get("dur"))
+        if dur is None or dur <= 0:
+            return math.inf
+        count = el.get("repeatCount")
+        try:
+            repeats = float(count) if count else 1.0
+        except ValueError:
+            repeats = 1.0
+        return dur * max(repeats, 0.0)
+
+    def begin(self, el: ET.Element, depth: int = 0) -> float | None:
+        key = id(el)
+        if key in self._begin:
+            return self._begin[key]
+        self._begin[key] = None  # a begin that refers back to itself resolves to nothing
+        result = None
+        if depth <= MAX_DEPTH:
+            for item in (el.get("begin") or "0s").split(";"):
+                t = self._resolve(item, depth)
+                if t is not None:
+                    result = t
+                    break
+        self._begin[key] = result
+        return result
+
+    def _resolve(self, item: str, depth: int) -> float | None:
+        t = clock_seconds(item)
+        if t is not None:
+            return t
+        m = _SYNC.match(item)
+        if not m or m.group(1) not in self.ids:
+            return None  # events (click), accessKey, wallclock, "indefinite": never
+        ref = self.ids[m.group(1)]
+        start = self.begin(ref, depth + 1)
+        if start is None:
+            return None
+        if m.group(2) == "end":
+            dur = self.duration(ref)
+            if dur is None or math.isinf(dur):
+                return None
+            start += dur
+        if m.group(3):
+            offset = clock_seconds(m.group(4))
+            if offset is None:
+                return None
+            start += offset if m.group(3) == "+" else -offset
+        return start
+
+
+def _final_value(el: ET.Element) -> str | None:
+    values = el.get("values")
+    if values is not None and values.strip():
+        items = [v.strip() for v in values.split(";")]
+        while items and not items[-1]:
+            items.pop()
+        return items[-1] if items else None
+    return el.get("to")
+
+
+def _set_property(target: ET.Element, name: str, value: str) -> None:
+    """Set a presentation attribute, taking it out of the element's ``style`` (which would
+    win over the attribute)."""
+    style = target.get("style")
+    if style:
+        kept = [d for d in style.split(";") if d.strip() and d.split(":", 1)[0].strip() != name]
+        if kept:
+            target.set("style", ";".join(kept))
+        else:
+            del target.attrib["style"]
+    target.set(name, value)
+
+
+def settle_animations(root: ET.Element, warnings: list[str]) -> None:
+    """Apply every animation's end state to its target and remove the animation elements
+    (see the module text). Warns once when the document was animated."""
+    found = [(parent, el) for parent in root.iter() for el in list(parent) if _local(el.tag) in ANIMATIONS]
+    if not found:
+        return
+    timing = _Timing(root)
+    winners: dict[tuple[int, str], tuple[float, int, ET.Element, ET.Element]] = {}
+    skipped = set()
+    for order, (parent, el) in enumerate(found):
+        kind = _local(el.tag)
+        href = (el.get("{http://www.w3.org/1999/xlink}href") or el.get("href") or "").strip()
+        target = timing.ids.get(href[1:]) if href.startswith("#") else parent
+        name = el.get("attributeName", "transform" if kind == "animateTransform" else "")
+        if target is None or not name or kind == "animateMotion":
+            skipped.add(kind)
+            continue
+        start = timing.begin(el)
+        dur = timing.duration(el)
+        if start is None or dur is None:
+            continue  # never starts, or repeats for ever: the document's own value stays
+        if not math.isinf(dur) and el.get("fill", "remove").strip() != "freeze":
+            continue  # ends and lets go
+        key = (id(target), name)
+        if key not in winners or (start, order) >= winners[key][:2]:
+            winners[key] = (start, order, target, el)
+    for (_, name), (_, _, target, el) in winners.items():
+        value = _final_value(el)
+        if value is None:
+            continue  # a "by" animation: its end value depends on the base; left out
+        if _local(el.tag) == "animateTransform":
+            value = f"{el.get('type', 'translate').strip()}({value})"
+            if el.get("additive", "replace").strip() == "sum" and target.get("transform"):
+                value = f"{target.get('transform')} {value}"
+        _set_property(target, name, value)
+    for parent, el in found:
+        parent.remove(el)
+    warnings.append("SMIL animations drawn as they end (frozen end values applied)")
+    if skipped:
+        warnings.append("animations not applied: " + ", ".join(f"<{k}>" for k in sorted(skipped)))

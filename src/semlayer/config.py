@@ -82,7 +82,8 @@ class VectorizeConfig:
     """Decimals of output coordinates; ``None`` picks them from the view box size."""
     solid_reading: bool = True
     """Draw an icon the layers reproduce badly as its solid shapes instead
-    (:func:`semlayer.pipeline._solid_reading`). Off for the benchmark's baselines, whose
+    (:func:`semlayer.pipeline._solid_reading`), or else each piece of ink they reproduce
+    badly (:func:`semlayer.pipeline._solid_pieces`). Off for the benchmark's baselines, whose
     layers are meant to be scored as they are."""
     options: dict[str, Any] = field(default_factory=dict)
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -87,7 +88,14 @@ def decompose(source: str | Path | bytes, *, config: PipelineConfig | None = Non
         # An icon the line-art reading cannot reproduce (a solid glyph whose white details
         # were read as faces inside very thick strokes) is drawn as its solid shapes.
         off_domain = _domain_warnings(drawing, visible)
-        solid = _solid_reading(drawing, layers, vectorizer, off_domain=bool(off_domain)) if config.vectorize.solid_reading else None
+        solid = None
+        if config.vectorize.solid_reading:
+            drawn = drawn_ink(drawing, layers)
+            solid = _solid_reading(drawing, layers, vectorizer, off_domain=bool(off_domain), drawn=drawn)
+            # Else a piece of ink the line-art layers draw badly (a bold glyph beside line
+            # art) is drawn as its solid shape, and the rest kept.
+            if solid is None:
+                solid = _solid_pieces(drawing, layers, visible, vectorizer, drawn=drawn)
 
     warnings = list(drawing.warnings)
     warnings.extend(off_domain)
@@ -310,53 +318,144 @@ with white details."""
 SOLID_READING_GAIN = 0.05
 
 
-def ink_fidelity(drawing, layers: tuple[Layer, ...]) -> float:
-    """IoU of the ink of the layers rendered on the drawing's canvas and of the drawing's
-    own ink (the silhouette the pipeline read)."""
-    import numpy as np
-
+def drawn_ink(drawing, layers: tuple[Layer, ...]):
+    """The ink (coverage >= 0.5) of the layers rendered on the drawing's canvas, bool."""
     from semlayer.stages.rasterize import render_svg
 
     probe = LayeredIcon(
         canvas=drawing.canvas, stroke_width_user=drawing.stroke_width * drawing.canvas.scale, layers=layers,
         drawing=drawing, timings={}, warnings=(), visible_parts=(),
     )
-    drawn = render_svg(probe.to_svg().encode(), drawing.canvas) >= 0.5
+    return render_svg(probe.to_svg().encode(), drawing.canvas) >= 0.5
+
+
+def ink_fidelity(drawing, layers: tuple[Layer, ...], drawn=None) -> float:
+    """IoU of the ink of the layers rendered on the drawing's canvas (``drawn``, when it is
+    at hand) and of the drawing's own ink (the silhouette the pipeline read)."""
+    import numpy as np
+
+    if drawn is None:
+        drawn = drawn_ink(drawing, layers)
     if drawn.shape != drawing.ink.shape:
         return 0.0
     union = int(np.count_nonzero(drawn | drawing.ink))
     return int(np.count_nonzero(drawn & drawing.ink)) / union if union else 1.0
 
 
-def _solid_reading(drawing, layers: tuple[Layer, ...], vectorizer, *, off_domain: bool = False):
+PIECE_READING_BELOW = 0.8
+"""A connected piece of ink whose neighbourhood (the piece grown by half a stroke width) the
+line-art layers reproduce with an IoU below this is drawn as its solid shape instead
+(:func:`_solid_pieces`). On the 370 line drawings of ``cache/train6`` no piece falls below
+0.8 (SVG or PNG input; 5 and 4 below 0.85, 11 and 21 below 0.9), nor in 200 icons of
+lucide or tabler; in 200 of mingcute, solar, boxicons and simple-icons 3, 4, 4 and 18 icons
+have one (bold glyphs, letters in logos)."""
+PIECE_READING_GAIN = 0.005
+"""... and only when that raises the whole icon's fidelity by at least this."""
+
+
+def _ink_pieces(drawing):
+    """8-connected pieces of ink big enough to draw (a quarter of a stroke width squared):
+    ``(labels, [label, ...])``, biggest first."""
+    import numpy as np
+    from scipy import ndimage
+
+    labels, n = ndimage.label(drawing.ink, structure=np.ones((3, 3), bool))
+    if n == 0:
+        return labels, []
+    sizes = np.bincount(labels.ravel(), minlength=n + 1)
+    min_area = max(4.0, 0.25 * float(drawing.stroke_width) ** 2)
+    return labels, [int(lab) for lab in np.argsort(-sizes[1:], kind="stable") + 1 if sizes[lab] >= min_area]
+
+
+def _solid_layers(drawing, masks, vectorizer, first_id: int = 0, first_order: int = 0):
+    """``(visible parts, layers)``: each mask one all-ink part drawn by its filled outline."""
+    from semlayer.types import AmodalPart, VisiblePart
+
+    visible = tuple(VisiblePart(id=first_id + k, mask=m, kind="thin") for k, m in enumerate(masks))
+    layers = tuple(
+        Layer(
+            part=AmodalPart(id=v.id, visible=v.mask, amodal=v.mask.copy(), kind="thin", fragments=(v.id,), method="solid"),
+            order=first_order + k,
+            path=vectorize(drawing, AmodalPart(id=v.id, visible=v.mask, amodal=v.mask.copy(), kind="thin"), backend=vectorizer),
+        )
+        for k, v in enumerate(visible)
+    )
+    return visible, layers
+
+
+def _solid_pieces(drawing, layers: tuple[Layer, ...], visible, vectorizer, drawn=None):
+    """``(layers, visible parts, warning)`` with each piece of ink that the layers reproduce
+    badly (:data:`PIECE_READING_BELOW`) drawn as its solid shape on top, and the layers made
+    from it (most of their own ink on it) left out; ``None`` when no piece is that bad or
+    the change does not raise the fidelity by :data:`PIECE_READING_GAIN`."""
+    import numpy as np
+
+    from semlayer.backends.classical.masks import dilate
+
+    if not layers:
+        return None
+    ink = drawing.ink
+    labels, pieces = _ink_pieces(drawing)
+    if len(pieces) < 2:
+        return None  # one piece: the whole-icon solid reading decides
+    if drawn is None:
+        drawn = drawn_ink(drawing, layers)
+    if drawn.shape != ink.shape:
+        return None
+    from scipy import ndimage
+
+    w = float(drawing.stroke_width)
+    pad = int(math.ceil(w)) + 2
+    boxes = ndimage.find_objects(labels)
+    bad = []
+    for lab in pieces:
+        rows, cols = boxes[lab - 1]
+        y0, y1 = max(0, rows.start - pad), rows.stop + pad
+        x0, x1 = max(0, cols.start - pad), cols.stop + pad
+        near = dilate(labels[y0:y1, x0:x1] == lab, w / 2.0)
+        a, b = drawn[y0:y1, x0:x1] & near, ink[y0:y1, x0:x1] & near
+        union = int(np.count_nonzero(a | b))
+        if union and np.count_nonzero(a & b) / union < PIECE_READING_BELOW:
+            bad.append(lab)
+    if not bad:
+        return None
+    kept = []
+    dropped: set[int] = set()
+    for layer in layers:
+        own = labels[layer.part.visible & ink]
+        own = own[own > 0]
+        if own.size and int(np.bincount(own).argmax()) in bad:
+            dropped.update(layer.part.fragments)
+            continue
+        kept.append(layer)
+    next_id = 1 + max([layer.part.id for layer in layers] + [p.id for p in visible])
+    solid_visible, solid = _solid_layers(drawing, [labels == lab for lab in bad], vectorizer, next_id, len(kept))
+    new = tuple(replace(layer, order=k) for k, layer in enumerate(kept)) + solid
+    before, after = ink_fidelity(drawing, layers, drawn), ink_fidelity(drawing, new)
+    if after < before + PIECE_READING_GAIN:
+        return None
+    note = (
+        f"{len(bad)} piece{'s' if len(bad) != 1 else ''} of ink the line-art layers drew badly "
+        f"{'are' if len(bad) != 1 else 'is'} drawn as solid shape{'s' if len(bad) != 1 else ''} "
+        f"(fidelity {before:.0%} -> {after:.0%})"
+    )
+    kept_visible = tuple(p for p in visible if p.id not in dropped) + solid_visible
+    return new, kept_visible, note
+
+
+def _solid_reading(drawing, layers: tuple[Layer, ...], vectorizer, *, off_domain: bool = False, drawn=None):
     """``(layers, visible parts, warning)`` of the solid reading (each 8-connected piece of
     ink one all-ink part, drawn by its filled outline, holes kept), when the line-art
     reading's fidelity is below :data:`SOLID_READING_BELOW` (``off_domain``:
     :data:`SOLID_READING_BELOW_OFF_DOMAIN`) and the solid reading's beats it by
     :data:`SOLID_READING_GAIN`; else ``None``."""
-    import numpy as np
-    from scipy import ndimage
-
-    from semlayer.types import AmodalPart, VisiblePart
-
-    fidelity = ink_fidelity(drawing, layers)
+    fidelity = ink_fidelity(drawing, layers, drawn)
     if fidelity >= (SOLID_READING_BELOW_OFF_DOMAIN if off_domain else SOLID_READING_BELOW):
         return None
-    labels, n = ndimage.label(drawing.ink, structure=np.ones((3, 3), bool))
-    if n == 0:
+    labels, pieces = _ink_pieces(drawing)
+    if not pieces:
         return None
-    sizes = np.bincount(labels.ravel(), minlength=n + 1)
-    min_area = max(4.0, 0.25 * float(drawing.stroke_width) ** 2)
-    pieces = [lab for lab in np.argsort(-sizes[1:], kind="stable") + 1 if sizes[lab] >= min_area]
-    visible = tuple(VisiblePart(id=k, mask=labels == lab, kind="thin") for k, lab in enumerate(pieces))
-    solid = tuple(
-        Layer(
-            part=AmodalPart(id=v.id, visible=v.mask, amodal=v.mask.copy(), kind="thin", fragments=(v.id,), method="solid"),
-            order=k,
-            path=vectorize(drawing, AmodalPart(id=v.id, visible=v.mask, amodal=v.mask.copy(), kind="thin"), backend=vectorizer),
-        )
-        for k, v in enumerate(visible)
-    )
+    visible, solid = _solid_layers(drawing, [labels == lab for lab in pieces], vectorizer)
     solid_fidelity = ink_fidelity(drawing, solid)
     if solid_fidelity < fidelity + SOLID_READING_GAIN:
         return None

@@ -659,3 +659,36 @@ def test_the_ellipse_prior_may_cross_the_parts_own_face_along_its_visible_outlin
     assert part.method == "ellipse" and iou(part.amodal, painted_mask(knob)) > 0.97
     rings = [allowed for n, allowed in calls if n >= 150]  # the ellipse ring, 2 pi r points
     assert rings and all((allowed | ~seen.mask).all() for allowed in rings)
+
+
+def test_a_solid_piece_beside_line_art_is_drawn_solid_and_the_line_art_kept():
+    """A rounded square drawn with a 30 px stroke beside a small solid eye (an almond with a
+    white ring and a pupil): read at the square's stroke width, the eye's ring is a face in
+    ink far thicker than a stroke and its layers miss part of its ink. That piece alone is
+    drawn as its solid shape; the square keeps its line-art part."""
+    from dataclasses import replace
+
+    from semlayer.config import PipelineConfig
+    from semlayer.pipeline import decompose, ink_fidelity
+
+    eye = SOLID_EYE.decode().split(">", 1)[1].rsplit("</svg>", 1)[0]
+    svg = (
+        '<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 512 512">'
+        '<rect x="30" y="150" width="200" height="200" rx="30" fill="none" stroke="#000" stroke-width="30"/>'
+        f'<g transform="translate(270 140) scale(0.45)">{eye}</g></svg>'
+    ).encode()
+    config = PipelineConfig()
+    icon = decompose(svg, config=config)
+    assert ink_fidelity(icon.drawing, icon.layers) > 0.98
+    assert any("drawn as solid shape" in w for w in icon.warnings)
+    solid = [layer for layer in icon.layers if layer.part.method == "solid"]
+    assert len(solid) == 1 and solid[0].path.filled and icon.layers[-1] is solid[0]
+    box = np.argwhere(solid[0].part.visible)
+    assert box[:, 1].min() > 260  # the eye, on the right
+    square = [layer for layer in icon.layers if layer.part.kind == "closed"]
+    assert square and all(np.argwhere(layer.part.visible)[:, 1].max() < 260 for layer in square)
+    ids = [layer.part.id for layer in icon.layers]
+    assert len(set(ids)) == len(ids) and [layer.order for layer in icon.layers] == list(range(len(ids)))
+    assert solid[0].part.id in {p.id for p in icon.visible_parts}
+    off = replace(config, vectorize=replace(config.vectorize, solid_reading=False))
+    assert ink_fidelity(icon.drawing, decompose(svg, config=off).layers) < 0.9

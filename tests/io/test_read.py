@@ -280,3 +280,42 @@ def test_a_broken_gif_is_one_line_error():
     with pytest.raises(InputError, match="not a readable image") as info:
         read_icon(b"GIF89a" + b"\x00" * 30)
     assert "\n" not in str(info.value)
+
+
+def test_only_icon_bitmap_formats_are_opened_whatever_the_bytes_claim(monkeypatch):
+    """Pillow opens many formats by their content; an EPS (which it loads by running
+    Ghostscript) or an ICO inside a ``data:image/png`` URI is refused, and Pillow's EPS
+    reader is never reached."""
+    import base64
+
+    from PIL import EpsImagePlugin
+
+    def never(self):
+        raise AssertionError("the EPS reader was reached")
+
+    monkeypatch.setattr(EpsImagePlugin.EpsImageFile, "_open", never)
+    buf = io.BytesIO()
+    Image.fromarray(((1 - _ring_coverage()) * 255).astype(np.uint8)).save(buf, format="ICO")
+    eps = b"%!PS-Adobe-3.0 EPSF-3.0\n%%BoundingBox: 0 0 16 16\nnewpath 0 0 moveto 16 16 lineto stroke\n%%EOF\n"
+    for payload in (buf.getvalue(), eps):
+        wrapped = (
+            b'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 16 16"><image width="16" height="16" href="data:image/png;base64,'
+            + base64.b64encode(payload) + b'"/></svg>'
+        )
+        with pytest.raises(InputError, match="not a readable image"):
+            read_icon(wrapped)
+
+
+def test_a_wrapped_gif_reads_like_a_wrapped_png():
+    import base64
+
+    cov = _ring_coverage()
+    grey = ((1 - cov) * 255).astype(np.uint8)
+    buf = io.BytesIO()
+    Image.fromarray(grey).save(buf, format="GIF")
+    svg = (
+        b'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 24 24"><image width="24" height="24" href="data:image/gif;base64,'
+        + base64.b64encode(buf.getvalue()) + b'"/></svg>'
+    )
+    icon = read_icon(svg)
+    assert icon.kind == "raster" and np.array_equal(icon.image >= 0.5, cov >= 0.5)

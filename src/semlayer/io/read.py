@@ -18,6 +18,8 @@ from semlayer.types import SourceIcon
 _PNG = b"\x89PNG\r\n\x1a\n"
 _JPEG = b"\xff\xd8\xff"
 _GZIP = b"\x1f\x8b"
+BITMAP_FORMATS = ("PNG", "JPEG", "GIF", "BMP", "WEBP", "TIFF")
+"""The bitmap formats read (Pillow's names); anything else is refused, whatever it claims."""
 _BITMAPS = {
     # the other bitmap formats icon libraries ship, by their first bytes (Pillow reads them)
     "gif": (b"GIF87a", b"GIF89a"),
@@ -176,7 +178,8 @@ _DRAWN = {"path", "rect", "circle", "ellipse", "line", "polyline", "polygon", "u
 
 
 def _read_embedded_bitmap(root, images, view_box, warnings, config: RasterConfig) -> SourceIcon:
-    """An SVG that only wraps a bitmap (one ``<image>`` with a PNG or JPEG ``data:`` URI):
+    """An SVG that only wraps a bitmap (one ``<image>`` with a PNG, JPEG, GIF, BMP, WebP or
+    TIFF ``data:`` URI):
     the bitmap, read as a bitmap input and placed in the SVG's viewBox (its ``x``, ``y``,
     ``width``, ``height`` and ``preserveAspectRatio``), so that the output keeps the SVG's
     user units. Bitmaps next to vector shapes, several bitmaps and transformed ones are
@@ -329,7 +332,9 @@ def _read_bitmap(data: bytes, config: RasterConfig) -> SourceIcon:
 
     Image.MAX_IMAGE_PIXELS = config.max_input_pixels
     try:
-        with Image.open(io.BytesIO(data)) as im:
+        # Only the formats icons come in: Pillow would otherwise open whatever the bytes
+        # are (an EPS in a "data:image/png" URI runs Ghostscript to load).
+        with Image.open(io.BytesIO(data), formats=BITMAP_FORMATS) as im:
             w, h = im.size
             if w * h > config.max_input_pixels:
                 raise InputError(

@@ -89,6 +89,10 @@ def test_svgz_input_gives_the_same_output_and_is_left_as_it_was(icon_file, tmp_p
     assert main(["decompose", str(packed), "-o", str(out_svgz), "-q"]) == 0
     assert out_svgz.read_bytes() == out_svg.read_bytes()
     assert packed.read_bytes() == before
+    # An output named .svgz is written compressed.
+    compressed = tmp_path / "c.svgz"
+    assert main(["decompose", str(icon_file), "-o", str(compressed), "-q"]) == 0
+    assert gzip.decompress(compressed.read_bytes()) == out_svg.read_bytes()
 
 
 @pytest.mark.parametrize(

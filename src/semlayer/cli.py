@@ -29,7 +29,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     d = sub.add_parser("decompose", help="flattened icon in, layered editable SVG out")
     d.add_argument("input", help="SVG, SVGZ, PNG, JPEG, GIF, BMP, WebP or TIFF file ('-' for stdin)")
-    d.add_argument("-o", "--output", required=True, help="layered SVG to write ('-' for stdout)")
+    d.add_argument("-o", "--output", required=True, help="layered SVG to write ('-' for stdout; a .svgz name is gzip-compressed)")
     d.add_argument("--json", metavar="FILE", help="write a JSON report of parts and timings")
     d.add_argument("--preview", metavar="FILE.png", help="write a preview sheet (PNG)")
     _add_config_args(d)
@@ -133,6 +133,10 @@ def _decompose(args: argparse.Namespace) -> int:
     if args.output == "-":
         sys.stdout.write(svg)
         sys.stdout.flush()
+    elif args.output.lower().endswith(".svgz"):
+        import gzip
+
+        write_atomic(args.output, gzip.compress(svg.encode("utf-8"), mtime=0))
     else:
         write_atomic(args.output, svg)
     if report is not None:

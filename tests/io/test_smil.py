@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from semlayer import decompose
+from semlayer.errors import InputError
 from semlayer.io.smil import clock_seconds, settle_animations
 from semlayer.io.svg_safe import local_name, parse_svg
 from semlayer.stages.rasterize import make_canvas, render_svg
@@ -119,3 +120,21 @@ def test_an_animated_line_md_style_icon_gives_its_whole_drawing():
     assert np.logical_and(want, got).sum() / np.logical_or(want, got).sum() > 0.95
     assert len(icon.layers) == 2
     assert not math.isnan(icon.stroke_width_user)
+
+
+
+def test_animations_cannot_bring_in_references_the_sanitizer_refuses():
+    root, warnings = settled(
+        '<defs><rect id="a" width="2" height="2"/></defs>'
+        '<rect id="r" width="4" height="4" fill="#000">'
+        '<set attributeName="onclick" to="alert(1)" fill="freeze"/></rect>'
+        '<g id="g"><set attributeName="fill" to="url(#a)" fill="freeze"/></g>'
+        '<use href="#a"><set attributeName="href" to="http://example.com/x.svg#a" fill="freeze"/>'
+        '<set attributeName="xlink:href" to="file:///etc/passwd" fill="freeze"/></use>'
+    )
+    text = ET.tostring(root).decode()
+    assert "example.com" not in text and "passwd" not in text and "onclick" not in text
+    assert by_id(root, "r").get("fill") == "#000" and by_id(root, "g").get("fill") == "url(#a)"
+    assert any("not applied" in w and "href" in w for w in warnings)
+    with pytest.raises(InputError, match="external reference"):
+        settled('<rect width="4" height="4"><set attributeName="fill" to="url(http://example.com/p.svg#g)" fill="freeze"/></rect>')

@@ -13,7 +13,9 @@ a value at the end (frozen, or active for ever), the one that began last. Begin 
 first offset of a ``begin`` list that resolves (clock values, and ``id.begin`` / ``id.end``
 with an offset, followed through other animations); an animation that waits for an event
 (``click``, ``indefinite``) never starts, and one that repeats for ever keeps no single
-value, so both leave the document's own value.
+value, so both leave the document's own value. Animations that would set a reference
+(``href``), an event handler or a ``url()`` outside the document are not applied (the
+sanitizer checked the document before they are).
 """
 
 from __future__ import annotations
@@ -113,6 +115,19 @@ class _Timing:
         return start
 
 
+_URL = re.compile(r"url\(\s*['\"]?\s*([^'\")\s]*)", re.IGNORECASE)
+
+
+def _safe(name: str, el: ET.Element) -> bool:
+    """Whether applying the animation could bring in what the sanitizer refuses: a
+    reference (``href``), an event handler, a namespaced attribute, or a ``url()`` to
+    anything but the document itself."""
+    if ":" in name or name.lower().endswith("href") or name.lower().startswith("on"):
+        return False
+    text = " ".join(el.get(k, "") for k in ("values", "to", "from", "by"))
+    return all(target.startswith("#") for target in _URL.findall(text))
+
+
 def _final_value(el: ET.Element) -> str | None:
     values = el.get("values")
     if values is not None and values.strip():
@@ -149,9 +164,12 @@ def settle_animations(root: ET.Element, warnings: list[str]) -> None:
         kind = _local(el.tag)
         href = (el.get("{http://www.w3.org/1999/xlink}href") or el.get("href") or "").strip()
         target = timing.ids.get(href[1:]) if href.startswith("#") else parent
-        name = el.get("attributeName", "transform" if kind == "animateTransform" else "")
+        name = el.get("attributeName", "transform" if kind == "animateTransform" else "").strip()
         if target is None or not name or kind == "animateMotion":
             skipped.add(kind)
+            continue
+        if not _safe(name, el):
+            skipped.add(f"{kind} of {name}")
             continue
         start = timing.begin(el)
         dur = timing.duration(el)

@@ -348,7 +348,8 @@ line-art layers reproduce with an IoU below this is drawn as its solid shape ins
 (:func:`_solid_pieces`). On the 370 line drawings of ``cache/train6`` no piece falls below
 0.8 (SVG or PNG input; 5 and 4 below 0.85, 11 and 21 below 0.9), nor in 200 icons of
 lucide or tabler; in 200 of mingcute, solar, boxicons and simple-icons 3, 4, 4 and 18 icons
-have one (bold glyphs, letters in logos)."""
+have one (bold glyphs, letters in logos). At 0.85 / 0.9 train6 loses 0.06 / 0.11 of visible
+mIoU (SVG; PNG 0.05 / 0.55) to pieces of line drawings drawn solid."""
 PIECE_READING_GAIN = 0.005
 """... and only when that raises the whole icon's fidelity by at least this."""
 

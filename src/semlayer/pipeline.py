@@ -34,7 +34,8 @@ def decompose(source: str | Path | bytes, *, config: PipelineConfig | None = Non
     """Turn a flattened monochrome line-art icon into ordered, completed, vectorized layers.
 
     ``source``: a path to an icon file (SVG, SVGZ, PNG, JPEG, GIF, BMP, WebP or TIFF),
-    ``"-"`` for standard input, or the file's bytes. Raises :class:`semlayer.errors.InputError` for unusable input.
+    ``"-"`` for standard input, or the file's bytes. Raises
+    :class:`semlayer.errors.InputError` for unusable input.
 
     >>> from semlayer import decompose
     >>> icon = decompose("examples/cup.svg")          # doctest: +SKIP

@@ -41,8 +41,9 @@ def parse_svg(data: bytes, *, images: bool = False) -> tuple[ET.Element, list[st
 
     Returns the root element (a fresh tree, safe to hand to a renderer) and warnings.
     Raises :class:`InputError` for malformed XML, entities, external references and
-    unsupported elements. ``images``: ``<image>`` elements that embed a bitmap (PNG, JPEG, GIF, BMP,
-    WebP or TIFF) as a ``data:`` URI are kept (for the reader of bitmaps wrapped in an SVG); others are refused.
+    unsupported elements. ``images``: ``<image>`` elements that embed a bitmap (PNG, JPEG,
+    GIF, BMP, WebP or TIFF) as a ``data:`` URI are kept (for the reader of bitmaps wrapped in
+    an SVG); others are refused.
     """
     import defusedxml
     import defusedxml.ElementTree as DET

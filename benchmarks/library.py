@@ -41,19 +41,22 @@ def _png_of(data: bytes, view_box: tuple[float, float, float, float], size: int)
     return buf.getvalue()
 
 
-def _settled(data: bytes) -> bytes:
-    """``data`` with its SMIL animations applied as they end (unchanged without any)."""
+def _settled(data: bytes, view_box: tuple[float, float, float, float]) -> bytes:
+    """``data`` with its SMIL animations applied as they end (unchanged without any, or
+    where they end on an empty drawing, as the reader does)."""
     if b"<animate" not in data and b"<set" not in data:
         return data
     import xml.etree.ElementTree as ET
 
     from semlayer.io.smil import settle_animations
     from semlayer.io.svg_safe import SVG_NS
+    from semlayer.stages.rasterize import make_canvas, render_svg
 
     ET.register_namespace("", SVG_NS)
     root = ET.fromstring(data)
     settle_animations(root, [])
-    return ET.tostring(root)
+    settled = ET.tostring(root)
+    return settled if (render_svg(settled, make_canvas(view_box, 128)) > 0.05).any() else data
 
 
 def _one(task: tuple) -> dict:
@@ -65,8 +68,8 @@ def _one(task: tuple) -> dict:
     data = svg.encode()
     # The icon as it is displayed: currentColor black, and animations as they end (the
     # reader settles them so; a static render of the document alone may draw nothing).
-    black = _settled(data.replace(b"currentColor", b"#000"))
     view_box = tuple(float(v) for v in svg.split('viewBox="', 1)[1].split('"', 1)[0].split())
+    black = _settled(data.replace(b"currentColor", b"#000"), view_box)
     source = _png_of(black, view_box, png) if png else data
     start = time.perf_counter()
     try:

@@ -138,3 +138,20 @@ def test_animations_cannot_bring_in_references_the_sanitizer_refuses():
     assert any("not applied" in w and "href" in w for w in warnings)
     with pytest.raises(InputError, match="external reference"):
         settled('<rect width="4" height="4"><set attributeName="fill" to="url(http://example.com/p.svg#g)" fill="freeze"/></rect>')
+
+
+def test_an_exit_animation_that_ends_on_nothing_reads_the_document_as_it_stands():
+    """line-md's "-out" icons draw themselves away: the end is empty, so the reader takes
+    the document as it stands (with a warning) instead of refusing an empty drawing."""
+    from semlayer.io.read import read_icon
+
+    svg = (
+        f'<svg {NS} viewBox="0 0 24 24"><rect x="4" y="4" width="16" height="16" fill="none" stroke="#000" '
+        'stroke-width="2" stroke-dasharray="64"><animate fill="freeze" attributeName="stroke-dashoffset" '
+        'begin="0.7s" dur="0.5s" values="0;64"/></rect></svg>'
+    ).encode()
+    icon = read_icon(svg)
+    assert any("exit animation" in w for w in icon.warnings) and b"animate" not in icon.svg_bytes
+    assert b'stroke-dashoffset' not in icon.svg_bytes
+    layered = decompose(svg)
+    assert len(layered.layers) == 1 and layered.layers[0].part.kind == "closed"

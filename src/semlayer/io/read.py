@@ -12,6 +12,7 @@ import numpy as np
 
 from semlayer.config import RasterConfig
 from semlayer.errors import InputError
+from semlayer.io.smil import SETTLED
 from semlayer.io.svg_safe import local_name, parse_svg, to_bytes
 from semlayer.types import SourceIcon
 
@@ -133,6 +134,13 @@ def _length(value: str | None) -> float | None:
     return number * factor if factor else None
 
 
+def _draws_anything(svg: bytes, view_box: tuple[float, float, float, float]) -> bool:
+    """Whether the document puts any ink on a small canvas (a cheap emptiness test)."""
+    from semlayer.stages.rasterize import make_canvas, render_svg
+
+    return bool((render_svg(svg, make_canvas(view_box, 128)) > 0.05).any())
+
+
 def _read_svg(data: bytes, config: RasterConfig | None = None) -> SourceIcon:
     root, warnings = parse_svg(data, images=True)
     view_box = None
@@ -148,6 +156,9 @@ def _read_svg(data: bytes, config: RasterConfig | None = None) -> SourceIcon:
             warnings.append("SVG has no viewBox; using its width and height")
     if view_box is None:
         raise InputError("SVG has neither a viewBox nor a width and height")
+    if SETTLED in warnings and not _draws_anything(to_bytes(root), view_box):
+        # An exit animation draws the icon away: its end is empty, the document is not.
+        root, warnings = parse_svg(data, images=True, animations=False)
     images = [el for el in root.iter() if local_name(el.tag) == "image"]
     if images:
         return _read_embedded_bitmap(root, images, view_box, warnings, config or RasterConfig())

@@ -13,7 +13,9 @@ a value at the end (frozen, or active for ever), the one that began last. Begin 
 first offset of a ``begin`` list that resolves (clock values, and ``id.begin`` / ``id.end``
 with an offset, followed through other animations); an animation that waits for an event
 (``click``, ``indefinite``) never starts, and one that repeats for ever keeps no single
-value, so both leave the document's own value. Animations that would set a reference
+value, so both leave the document's own value. Where the animations end on an empty drawing (an
+exit animation that draws the icon away), the document is read as it stands instead (the
+reader checks that). Animations that would set a reference
 (``href``), an event handler or a ``url()`` outside the document are not applied (the
 sanitizer checked the document before they are).
 """
@@ -151,11 +153,21 @@ def _set_property(target: ET.Element, name: str, value: str) -> None:
     target.set(name, value)
 
 
-def settle_animations(root: ET.Element, warnings: list[str]) -> None:
+SETTLED = "SMIL animations drawn as they end (frozen end values applied)"
+STATIC = "SMIL animations end on an empty drawing (an exit animation); the document is drawn as it stands"
+
+
+def settle_animations(root: ET.Element, warnings: list[str], *, apply: bool = True) -> None:
     """Apply every animation's end state to its target and remove the animation elements
-    (see the module text). Warns once when the document was animated."""
+    (see the module text); ``apply=False``: only remove them (the document as it stands).
+    Warns once when the document was animated."""
     found = [(parent, el) for parent in root.iter() for el in list(parent) if _local(el.tag) in ANIMATIONS]
     if not found:
+        return
+    if not apply:
+        for parent, el in found:
+            parent.remove(el)
+        warnings.append(STATIC)
         return
     timing = _Timing(root)
     winners: dict[tuple[int, str], tuple[float, int, ET.Element, ET.Element]] = {}
@@ -191,6 +203,6 @@ def settle_animations(root: ET.Element, warnings: list[str]) -> None:
         _set_property(target, name, value)
     for parent, el in found:
         parent.remove(el)
-    warnings.append("SMIL animations drawn as they end (frozen end values applied)")
+    warnings.append(SETTLED)
     if skipped:
         warnings.append("animations not applied: " + ", ".join(f"<{k}>" for k in sorted(skipped)))

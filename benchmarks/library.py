@@ -85,7 +85,8 @@ def _one(task: tuple) -> dict:
         return {"name": name, "error": f"output canvas {out.shape} against {want.shape}"}
     union = int((out | want).sum())
     fidelity = int((out & want).sum()) / union if union else 1.0
-    return {"name": name, "fidelity": fidelity, "parts": len(icon.layers), "seconds": seconds}
+    filled = sum(layer.path.filled for layer in icon.layers)
+    return {"name": name, "fidelity": fidelity, "parts": len(icon.layers), "filled": filled, "seconds": seconds}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -122,6 +123,12 @@ def main(argv: list[str] | None = None) -> int:
         f"{sum(f < 0.95 for f in fid)}; median {statistics.median(r['seconds'] for r in ok):.3f} s per icon"
         if ok else f"{len(rows)} icons, {len(failed)} failed"
     )
+    if ok:
+        # Layers drawn by their filled ink outline (all-ink parts, solid glyphs) against those
+        # drawn as the output contract's white fill and black stroke, which a user restyles.
+        parts = sum(r["parts"] for r in ok)
+        filled = sum(r["filled"] for r in ok)
+        print(f"{parts} layers, {filled} ({100 * filled / max(parts, 1):.1f} %) drawn by their filled ink outline")
     for r in failed:
         print(f"failed: {r['name']}: {r['error']}")
     for r in sorted(ok, key=lambda r: r["fidelity"])[: args.worst]:

@@ -276,6 +276,28 @@ def test_open_stroke_gives_an_open_centre_line():
     assert iou(render(vp, d), painted) > 0.95
 
 
+def test_a_thick_stroke_cut_on_a_slant_keeps_its_centre_line_straight():
+    # A bar 23 px wide cut flat at the top and bottom, across it on a slant (a digit 9's
+    # tail): the skeleton's ends run off to the cut's acute corners, and drawn with round
+    # caps those hooks curl over the paper (IoU 0.84, then drawn by its filled outline).
+    bar = skia.Path()
+    bar.moveTo(120, 20)
+    bar.lineTo(146, 20)
+    bar.lineTo(66, 180)
+    bar.lineTo(40, 180)
+    bar.close()
+    shape, _ = masks(bar, stroke=None)
+    d = make_drawing(stroke=23.0)
+    vp = FitVectorizer().vectorize(d, part(shape, kind="open"))
+    check_well_formed(vp)
+    assert not vp.filled and vp.stats["trimmed_ends"]
+    assert vp.stats["centre_line_iou"] > 0.95
+    (sub,) = pixel_subpaths(vp, d)
+    for x, y in (sub[0, 0], sub[-1, 3]):
+        assert abs(x - (133 - 0.5 * (y - 20))) < 2.0  # on the bar's axis, not in a corner
+        assert 25 < y < 175
+
+
 # -- inputs given as outlines --------------------------------------------------------------
 def test_given_outline_takes_precedence():
     t = np.linspace(0, 2 * np.pi, 200, endpoint=False)

@@ -2,7 +2,8 @@
 
 import numpy as np
 
-from semlayer.geometry.skeleton import SkeletonGraph, prune_spurs
+from semlayer.geometry.contours import band_distance
+from semlayer.geometry.skeleton import SkeletonGraph, prune_spurs, trim_corner_end
 
 
 def _line(a, b, n=9):
@@ -47,3 +48,39 @@ def test_a_tick_on_a_long_line_is_pruned_and_the_line_joined():
     )
     pruned = prune_spurs(SkeletonGraph(nodes, edges), 6.0)
     assert [(a, b) for a, b, _ in pruned.edges] == [(0, 1)]
+
+
+def _bar_distance(cap: str) -> tuple[np.ndarray, np.ndarray]:
+    """A vertical bar 24 px wide (x 40..64) from y 10 down to y 100, its end ``cap``
+    ("flat", "round" or "point"): ``(mask, distance to the outside)``."""
+    yy, xx = np.mgrid[0:130, 0:110] + 0.5
+    mask = (xx > 40) & (xx < 64) & (yy > 10) & (yy < 100)
+    if cap == "round":
+        mask |= (xx - 52) ** 2 + (yy - 100) ** 2 < 12**2
+    elif cap == "point":  # a tip 24 px long below the bar
+        mask |= (yy >= 100) & (np.abs(xx - 52) < 12 * (124 - yy) / 24)
+    return mask, band_distance(mask, 14.0)
+
+
+def test_a_hook_into_a_flat_cuts_corner_is_cut_off():
+    mask, dist = _bar_distance("flat")
+    line = np.array([[52.0, y] for y in np.arange(14.0, 89.0)] + [[48.0, 93.0], [44.0, 97.0], [41.5, 99.0]])
+    kept = trim_corner_end(line, dist, 12.0)
+    assert len(kept) < len(line)
+    assert abs(kept[-1][0] - 52.0) < 1e-9 and 80 < kept[-1][1] < 89
+    # With the surroundings it runs into counted as ink, the same spur is kept: it fills
+    # a wedge between two strokes there.
+    ink = mask.copy()
+    ink[95:, :] = True
+    assert len(trim_corner_end(line, dist, 12.0, ink=ink)) == len(line)
+
+
+def test_round_caps_and_pointed_tips_keep_their_ends():
+    _, dist = _bar_distance("round")
+    line = np.array([[52.0, y] for y in np.arange(14.0, 101.0)])
+    assert len(trim_corner_end(line, dist, 12.0)) == len(line)
+    _, dist = _bar_distance("point")
+    line = np.array([[52.0, y] for y in np.arange(14.0, 123.0)])
+    assert len(trim_corner_end(line, dist, 12.0)) == len(line)
+    _, thin = _bar_distance("flat")
+    assert len(trim_corner_end(line[:80], np.minimum(thin, 3.0), 3.0)) == 80  # too thin to tell

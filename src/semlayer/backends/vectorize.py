@@ -42,6 +42,7 @@ from semlayer.geometry.polyline import (
 from semlayer.geometry.skeleton import (
     SkeletonGraph,
     extend_free_end,
+    trim_corner_end,
     pair_through_junctions,
     refine_centre_line,
     skeleton_graph,
@@ -247,13 +248,18 @@ class FitVectorizer:
             shape_for_potrace = part.shape
         elif part.kind == "open":
             closed = False
-            subpaths, origin = self._open_part(part.amodal, w, stats)
+            versions = self._open_part(part.amodal, w, stats)
+            subpaths, origin, stats = versions[0]
             source = "centre line"
             shape_for_potrace = None
             if subpaths:
+                fit = stroke_fit(subpaths, origin, part.amodal, w)
+                # Its ends without the hooks into flat cuts' corners, where that draws it better.
+                for chains, at, version_stats in versions[1:]:
+                    if chains and (version_fit := stroke_fit(chains, at, part.amodal, w)) > fit:
+                        subpaths, origin, stats, fit = chains, at, version_stats, version_fit
                 # A very thick stroke's skeleton can miss its ink (spurs at joins, hooks at
                 # round caps): then the ink's own outline, filled, draws it.
-                fit = stroke_fit(subpaths, origin, part.amodal, w)
                 stats["centre_line_iou"] = round(fit, 4)
                 if fit < OPEN_MIN_IOU and (filled := self._ink_outline(part.amodal, stats)) is not None:
                     return self._filled_path(drawing, part, filled, stats)
@@ -283,29 +289,50 @@ class FitVectorizer:
         w = float(drawing.stroke_width)
         fresh = {"backend": "fit", "potrace_nodes": None, "thin_rings": 0, "corners": 0}
         stats: dict[str, Any] = dict(fresh)
-        own, own_origin, _ = self._closed_part(piece, w, stats)
+        # Candidates, the first best kept: the piece's own centre lines, then those read with
+        # its surroundings, each also without the hooks into flat cuts' corners (tried first:
+        # where nothing is trimmed, that version is the plain one).
+        own, own_origin, _ = self._closed_part(piece, w, stats, ink=drawing.ink)
         subpaths, origin = own, own_origin
         box = _crop_box(mask, int(math.ceil(2 * w)) + CROP_MARGIN)
         if box is not None:
             rs, cs = box
             residual = mask[rs, cs]
-            context = (drawing.ink[rs, cs] & dilate(residual, w + 1.0)) | residual
-            context_stats: dict[str, Any] = dict(fresh)
-            with_context = self._thin_rings(
-                context, residual, w, context_stats, prune=RING_CONTEXT_PRUNE * w, only_through=True
-            )
-            if with_context:
+            ink = drawing.ink[rs, cs]
+            context = (ink & dilate(residual, w + 1.0)) | residual
+            corner = np.array([cs.start, rs.start], dtype=np.float64)
+
+            def score(chains, at):
                 # Whichever draws the piece better, painting least outside the ink.
-                ink = drawing.ink[rs, cs]
-                corner = np.array([cs.start, rs.start], dtype=np.float64)
+                drawn = stroked_mask(chains, at, box, w)
+                union = int(np.count_nonzero(residual | (drawn & ~ink)))
+                return int(np.count_nonzero(drawn & residual)) / union if union else 0.0
 
-                def score(chains, at):
-                    drawn = stroked_mask(chains, at, box, w)
-                    union = int(np.count_nonzero(residual | (drawn & ~ink)))
-                    return int(np.count_nonzero(drawn & residual)) / union if union else 0.0
-
-                if not own or score(with_context, corner) > score(own, own_origin):
-                    subpaths, origin, stats = with_context, corner, context_stats
+            candidates: list[tuple[list[np.ndarray], np.ndarray, dict[str, Any]]] = []
+            if stats.get("trimmed_ends"):
+                plain_stats: dict[str, Any] = dict(fresh)
+                plain, plain_origin, _ = self._closed_part(piece, w, plain_stats)
+                if plain:
+                    candidates.append((plain, plain_origin, plain_stats))
+            if own:
+                candidates.append((own, own_origin, stats))
+            read_with_context = []
+            for trim in (True, False):
+                context_stats: dict[str, Any] = dict(fresh)
+                with_context = self._thin_rings(
+                    context, residual, w, context_stats, prune=RING_CONTEXT_PRUNE * w, only_through=True,
+                    ink=ink if trim else None,
+                )
+                if with_context:
+                    read_with_context.append((with_context, corner, context_stats))
+                if not context_stats.get("trimmed_ends"):
+                    break
+            candidates += read_with_context[::-1]
+            if len(candidates) > 1:
+                scores = [score(chains, at) for chains, at, _ in candidates]
+                subpaths, origin, stats = candidates[int(np.argmax(scores))]
+            elif candidates:
+                subpaths, origin, stats = candidates[0]
         user = tuple(_to_user(s, drawing, origin) for s in subpaths)
         stats.update(nodes=int(sum(len(s) for s in user)), subpaths=len(user), source="amodal")
         return VectorPath(subpaths=user, closed=True, stats=stats)
@@ -335,7 +362,12 @@ class FitVectorizer:
         return (subpaths, origin) if subpaths else None
 
     # -- closed parts ------------------------------------------------------------------
-    def _closed_part(self, part: AmodalPart, w: float, stats: dict) -> tuple[list[np.ndarray], np.ndarray, np.ndarray | None]:
+    def _closed_part(
+        self, part: AmodalPart, w: float, stats: dict, *, ink: np.ndarray | None = None
+    ) -> tuple[list[np.ndarray], np.ndarray, np.ndarray | None]:
+        """The part's shape rings plus centre-line rings for its thin pieces. Given ``ink``
+        (the drawing's, where the part is a piece of it, see :meth:`ink_rings`), those rings'
+        free ends lose the hooks into flat cuts' corners (see :func:`_refine_graph`)."""
         painted = part.amodal
         given = part.shape is not None
         margin = int(math.ceil(w / 2.0)) + CROP_MARGIN
@@ -362,7 +394,7 @@ class FitVectorizer:
             covered = dilate(shape_c, w / 2.0 + THIN_COVER_SLACK) if shape_c.any() else np.zeros_like(shape_c)
             residual = painted_c & ~covered
             if residual.sum() >= max(2.0, THIN_MIN_AREA * w * w):
-                rings = self._thin_rings(painted_c, residual, w, stats)
+                rings = self._thin_rings(painted_c, residual, w, stats, ink=None if ink is None else ink[rs, cs])
                 subpaths.extend(rings)
         full_shape = None
         if shape_c.any():
@@ -502,12 +534,13 @@ class FitVectorizer:
 
     def _thin_rings(
         self, painted: np.ndarray, residual: np.ndarray, w: float, stats: dict, *, prune: float | None = None,
-        only_through: bool = False,
+        only_through: bool = False, ink: np.ndarray | None = None,
     ) -> list[np.ndarray]:
         """Closed rings along the centre lines of the significant uncovered pieces.
         ``prune``: skeleton spurs shorter than this (pixels) are dropped (default
         ``SPUR_PRUNE * w``); ``only_through``: no rings at all when no centre-line edge runs
-        mostly through the pieces (else all edges are kept then)."""
+        mostly through the pieces (else all edges are kept then); ``ink``: all the drawing's ink
+        on the same crop, where ``painted`` is only some of it (see :func:`_refine_graph`)."""
         from scipy import ndimage as ndi
 
         labels, n = ndi.label(residual, structure=np.ones((3, 3), bool))
@@ -522,7 +555,10 @@ class FitVectorizer:
         # into what the shape already covers.
         region = painted & dilate(keep, w)
         spur = SPUR_PRUNE * w if prune is None else prune
-        graph = _refine_graph(skeleton_graph(region, prune=spur), band_distance(painted, w / 2.0 + 2.0), w / 2.0)
+        graph = _refine_graph(
+            skeleton_graph(region, prune=spur), band_distance(painted, w / 2.0 + 2.0), w / 2.0, ink=ink,
+            stats=stats,
+        )
         graph = _edges_through(graph, dilate(keep, RING_EDGE_REACH * w), keep_all=not only_through)
         if not graph.edges and only_through:
             return []
@@ -536,29 +572,41 @@ class FitVectorizer:
         stats["thin_rings"] += len(rings)
         return rings
 
-    def _open_part(self, painted: np.ndarray, w: float, stats: dict) -> tuple[list[np.ndarray], np.ndarray]:
+    def _open_part(self, painted: np.ndarray, w: float, stats: dict) -> list[tuple[list[np.ndarray], np.ndarray, dict]]:
+        """The centre lines of an open stroke, ``[(chains, origin, stats)]``; a second version
+        follows where one without the hooks into the corners of flat cuts differs (see
+        :func:`_refine_graph`), with its own copy of ``stats``."""
         margin = CROP_MARGIN
         box = _crop_box(painted, margin)
         if box is None:
-            return [], np.zeros(2)
+            return [([], np.zeros(2), stats)]
         rs, cs = box
         origin = np.array([cs.start, rs.start], dtype=np.float64)
         painted_c = painted[rs, cs]
-        graph = _refine_graph(skeleton_graph(painted_c, prune=SPUR_PRUNE * w), band_distance(painted_c, w / 2.0 + 2.0), w / 2.0)
-        lines = pair_through_junctions(graph)
-        out = []
-        for poly in lines:
-            chain = self._fit_polyline(poly, False, stats, noisy=True)
-            if chain is not None:
-                out.append(chain)
-        if not out and len(graph.nodes):
-            out = [_dot(p, DOT_RADIUS, False) for p in graph.nodes]
-        if not out:
-            from scipy import ndimage as ndi
+        skeleton = skeleton_graph(painted_c, prune=SPUR_PRUNE * w)
+        distance = band_distance(painted_c, w / 2.0 + 2.0)
+        plain = _refine_graph(skeleton, distance, w / 2.0)
+        trimmed_stats = dict(stats)
+        trimmed = _refine_graph(skeleton, distance, w / 2.0, ink=painted_c, stats=trimmed_stats)
+        graphs = [(plain, stats)]
+        if trimmed_stats.get("trimmed_ends"):
+            graphs.append((trimmed, trimmed_stats))
+        versions = []
+        for graph, graph_stats in graphs:
+            out = []
+            for poly in pair_through_junctions(graph):
+                chain = self._fit_polyline(poly, False, graph_stats, noisy=True)
+                if chain is not None:
+                    out.append(chain)
+            if not out and len(graph.nodes):
+                out = [_dot(p, DOT_RADIUS, False) for p in graph.nodes]
+            if not out:
+                from scipy import ndimage as ndi
 
-            cy, cx = ndi.center_of_mass(painted[rs, cs])
-            out = [_dot(np.array([cx + 0.5, cy + 0.5]), DOT_RADIUS, False)]
-        return out, origin
+                cy, cx = ndi.center_of_mass(painted_c)
+                out = [_dot(np.array([cx + 0.5, cy + 0.5]), DOT_RADIUS, False)]
+            versions.append((out, origin, graph_stats))
+        return versions
 
 
 OPEN_MIN_IOU = 0.9
@@ -637,10 +685,18 @@ def _edges_through(graph: SkeletonGraph, near: np.ndarray, *, keep_all: bool = T
     return SkeletonGraph(nodes=graph.nodes, edges=tuple(kept))
 
 
-def _refine_graph(graph: SkeletonGraph, distance: np.ndarray, half_width: float) -> SkeletonGraph:
+def _refine_graph(
+    graph: SkeletonGraph, distance: np.ndarray, half_width: float, *, ink: np.ndarray | None = None,
+    stats: dict | None = None,
+) -> SkeletonGraph:
     """The graph with its edges moved onto the sub-pixel centre line
     (:func:`semlayer.geometry.skeleton.refine_centre_line`); free ends move with their edge,
-    junctions stay, and every edge still starts and ends exactly at its nodes."""
+    junctions stay, and every edge still starts and ends exactly at its nodes. Given ``ink``
+    (the ink on the same crop, of which the region may be a piece), free ends first lose the
+    hook into a flat cut's corner where that paints this ink better
+    (:func:`semlayer.geometry.skeleton.trim_corner_end`); callers keep whichever version
+    draws the part better, as that local test cannot see the rest of the drawing; ``stats``
+    counts the trimmed ends in ``"trimmed_ends"``."""
     if not graph.edges:
         return graph
     deg = graph.degree()
@@ -652,6 +708,17 @@ def _refine_graph(graph: SkeletonGraph, distance: np.ndarray, half_width: float)
             continue
         tangents, _ = polyline_frame(poly, closed=False, passes=0)
         new = refine_centre_line(poly, tangents, distance)
+        # Free ends: a flat cut's corner hook is cut off, and its straight end marched out to.
+        if ink is not None:
+            n = len(new)
+            if deg[b] == 1:
+                new = trim_corner_end(new, distance, half_width, ink=ink)
+            if deg[a] == 1:
+                new = trim_corner_end(new[::-1], distance, half_width, ink=ink)[::-1].copy()
+            if len(new) != n:
+                tangents, _ = polyline_frame(new, closed=False, passes=0)
+                if stats is not None:
+                    stats["trimmed_ends"] = stats.get("trimmed_ends", 0) + 1
         # Free ends: thinning stops short of a round cap's centre; march out to it.
         if deg[a] == 1:
             new[0] = extend_free_end(new[0], -tangents[0], distance, half_width)

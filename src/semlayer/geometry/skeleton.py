@@ -392,6 +392,107 @@ def refine_centre_line(points: np.ndarray, tangents: np.ndarray, distance: np.nd
     return pts + shift[:, None] * n
 
 
+CORNER_END_DROP = 0.85
+"""A free end's last skeleton points may run into a corner of the stroke's end (not along its
+middle): there the distance to the outside falls below this share of the stroke's half width.
+The medial axis of a flat or slanted cut forks to the cut's corners, and what pruning leaves
+of the fork is a hook, which a round-capped stroke draws as a curl over the paper."""
+CORNER_END_TURN = 20.0
+"""... and only where the cut-off end turns away from the line's direction by at least this
+many degrees: a line that runs straight on into a pointed tip (an arrow's, a V's) keeps it."""
+CORNER_END_MIN_HALF = 4.0
+"""Strokes less than twice this wide (px) keep their ends: the corners of a thinner cut lie
+within the pixel noise of its middle, and its hook is that small too."""
+
+
+def trim_corner_end(
+    points: np.ndarray, distance: np.ndarray, radius: float, *, drop: float = CORNER_END_DROP,
+    ink: np.ndarray | None = None,
+) -> np.ndarray:
+    """The centre line ``points`` ``(N, 2)`` (its free end last) without the hook that runs
+    from the stroke's middle into a corner of its cut end, where that draws the stroke better.
+
+    The stroke's half width is the median ``distance`` (to the outside, at pixel centres) of
+    the line's points; the candidate end is the last point still at least ``drop`` of that
+    deep (the cut keeps at least half of the line). Both ends are drawn as a stroke of
+    ``radius`` with a round cap (the straight one marched out along its direction by
+    :func:`extend_free_end`), and the one that paints less paper plus leaves less ink of the
+    two strokes' area unpainted is kept: a wedge of ink where the line runs into other ink
+    keeps its spur, a cut end loses its hook. A round cap's skeleton ends at the cap's centre,
+    deep inside the ink, and is never a candidate. Returns the kept points (``points`` itself
+    when nothing is cut). ``ink``: the ink those errors count (default: where ``distance`` is
+    positive), where the distance is that of a crop of it.
+
+    >>> d = np.tile(np.array([0., 1, 2, 3, 4, 5, 6, 6, 5, 4, 3, 2, 1, 0])[:, None], (1, 30))
+    >>> d[:, 23:] = 0  # the stroke's flat end
+    >>> line = np.array([[x + 0.5, 7.0] for x in range(20)] + [[20.5, 10.0], [21.5, 12.0]])
+    >>> trim_corner_end(line, d, 6.0)[-1].tolist()
+    [19.5, 7.0]
+    """
+    pts = np.asarray(points, dtype=np.float64)
+    if len(pts) < 4 or radius <= 0:
+        return pts
+    depth = _bilinear(distance, pts)
+    half = float(np.median(depth))
+    if half <= CORNER_END_MIN_HALF:
+        return pts  # a thin stroke: its corners lie a pixel or two from its middle
+    deep = np.flatnonzero(depth >= drop * half)
+    if len(deep) == 0:
+        return pts
+    last = int(deep[-1])
+    if last == len(pts) - 1 or last < 1 or last < len(pts) // 2:
+        return pts
+    kept = pts[: last + 1]
+    run = np.cumsum(np.hypot(*np.diff(kept[::-1], axis=0).T))
+    back = kept[-1 - min(len(run), int(np.searchsorted(run, half)) + 1)]
+    direction = kept[-1] - back
+    if not np.hypot(*direction) > 0:
+        return pts
+    direction = direction / np.hypot(*direction)
+    off = pts[-1] - kept[-1]
+    if np.dot(off, direction) > np.cos(np.radians(CORNER_END_TURN)) * np.hypot(*off):
+        return pts  # straight on into a pointed end (an arrow's tip): not a hook
+    straight_end = extend_free_end(kept[-1], direction, distance, radius)
+    # The two ends' strokes from a common point on, on the pixels near either.
+    common = pts[max(0, last - 1) :]
+    hooked = _densify(common)
+    straight = _densify(np.vstack([kept[max(0, last - 1) :], straight_end[None, :]]))
+    lo = np.floor(np.minimum(hooked.min(axis=0), straight.min(axis=0)) - radius - 1).astype(int)
+    hi = np.ceil(np.maximum(hooked.max(axis=0), straight.max(axis=0)) + radius + 1).astype(int)
+    h, w = distance.shape
+    lo = np.maximum(lo, 0)
+    hi = np.minimum(hi, [w, h])
+    if not (hi > lo).all():
+        return pts
+    xs, ys = np.meshgrid(np.arange(lo[0], hi[0]) + 0.5, np.arange(lo[1], hi[1]) + 0.5)
+    centres = np.stack([xs.ravel(), ys.ravel()], axis=1)
+    region = distance > 0 if ink is None else np.asarray(ink, dtype=bool)
+    if region.shape != distance.shape:
+        raise ValueError(f"ink {region.shape} and distance {distance.shape} differ in shape")
+    ink = region[lo[1] : hi[1], lo[0] : hi[0]].ravel()
+
+    def painted(line: np.ndarray) -> np.ndarray:
+        from scipy.spatial import cKDTree
+
+        near, _ = cKDTree(line).query(centres, distance_upper_bound=radius + 1.0)
+        return near <= radius
+
+    ph, ps = painted(hooked), painted(straight)
+    either = ph | ps
+    err_hooked = np.count_nonzero(ph & ~ink) + np.count_nonzero(either & ~ph & ink)
+    err_straight = np.count_nonzero(ps & ~ink) + np.count_nonzero(either & ~ps & ink)
+    return kept if err_straight < err_hooked else pts
+
+
+def _densify(line: np.ndarray, step: float = 0.5) -> np.ndarray:
+    """Points along the polyline ``line`` ``(N, 2)`` no more than ``step`` apart."""
+    out = [line[:1]]
+    for a, b in zip(line[:-1], line[1:]):
+        n = max(1, int(np.ceil(np.hypot(*(b - a)) / step)))
+        out.append(a + (b - a) * (np.arange(1, n + 1)[:, None] / n))
+    return np.vstack(out)
+
+
 def extend_free_end(
     end: np.ndarray, direction: np.ndarray, distance: np.ndarray, half_width: float, *, step: float = 0.25
 ) -> np.ndarray:

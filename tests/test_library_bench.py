@@ -1,0 +1,38 @@
+"""``benchmarks/library.py`` on a two-icon Iconify set: its fidelity and layer tallies."""
+
+import importlib.util
+import json
+import re
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _library():
+    spec = importlib.util.spec_from_file_location("library_bench", ROOT / "benchmarks" / "library.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_a_line_icon_and_a_solid_glyph_are_tallied(tmp_path, capsys):
+    icons = {
+        "width": 24,
+        "height": 24,
+        "icons": {
+            # a stroked ring and a square beside it: line art, drawn by strokes
+            "ring": {"body": '<g fill="none" stroke="currentColor" stroke-width="2"><circle cx="8" cy="12" r="5"/>'
+                     '<rect x="14" y="7" width="7" height="10"/></g>'},
+            # a solid bar thicker than any stroke: an all-ink part, drawn by its filled outline
+            "bar": {"body": '<path fill="currentColor" d="M3 10h18v4H3z"/>'},
+        },
+    }
+    path = tmp_path / "icons.json"
+    path.write_text(json.dumps(icons))
+    assert _library().main([str(path), "--jobs", "1"]) == 0
+    out = capsys.readouterr().out
+    assert "2 icons, 0 failed" in out
+    layers, filled = map(int, re.search(r"(\d+) layers, (\d+) \(", out).groups())
+    assert layers >= 3 and 1 <= filled < layers
+    fidelity = float(re.search(r"fidelity mean ([0-9.]+)", out).group(1))
+    assert fidelity > 0.9

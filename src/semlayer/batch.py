@@ -26,7 +26,7 @@ from pathlib import Path
 from semlayer.config import PipelineConfig
 from semlayer.errors import InputError, SemlayerError
 
-SUFFIXES = (".svg", ".svgz", ".png", ".jpg", ".jpeg", ".gif", ".bmp", ".webp", ".tif", ".tiff")
+SUFFIXES = (".svg", ".svgz", ".png", ".jpg", ".jpeg", ".gif", ".bmp", ".webp", ".tif", ".tiff", ".ico")
 SUMMARY = "summary.json"
 LOW_FIDELITY = 0.9
 """Icons whose output reproduces less than this share of the input's ink are listed apart."""

@@ -276,6 +276,25 @@ def test_gif_bmp_tiff_and_webp_read_like_the_png(fmt, options):
     np.testing.assert_array_equal(got.image, want)
 
 
+def test_a_windows_icon_reads_its_largest_image(tmp_path):
+    yy, xx = np.mgrid[0:64, 0:64]
+    ring = np.abs(np.hypot(yy - 32, xx - 32) - 20) < 3
+    grey = np.where(ring, 0, 255).astype(np.uint8)
+    want = read_icon(png_bytes(grey)).image
+    buf = io.BytesIO()
+    Image.fromarray(grey).save(buf, format="ICO", sizes=[(16, 16), (32, 32), (64, 64)])
+    got = read_icon(buf.getvalue())
+    assert got.kind == "raster" and got.view_box == (0.0, 0.0, 64.0, 64.0)
+    np.testing.assert_array_equal(got.image, want)
+    with pytest.raises(InputError, match="not a readable image") as info:
+        read_icon(b"\x00\x00\x01\x00" + b"\xff" * 40)
+    assert "\n" not in str(info.value)
+    fake = tmp_path / "x.ico"
+    fake.write_bytes(b"\x01\x02\x03\x04" * 10)
+    with pytest.raises(InputError, match="not a valid ICO image"):
+        read_icon(fake)
+
+
 def test_a_broken_gif_is_one_line_error():
     with pytest.raises(InputError, match="not a readable image") as info:
         read_icon(b"GIF89a" + b"\x00" * 30)

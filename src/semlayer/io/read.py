@@ -20,12 +20,17 @@ _PNG = b"\x89PNG\r\n\x1a\n"
 _JPEG = b"\xff\xd8\xff"
 _GZIP = b"\x1f\x8b"
 BITMAP_FORMATS = ("PNG", "JPEG", "GIF", "BMP", "WEBP", "TIFF")
-"""The bitmap formats read (Pillow's names); anything else is refused, whatever it claims."""
+"""The bitmap formats read inside an SVG (Pillow's names); anything else is refused, whatever
+it claims."""
+FILE_FORMATS = BITMAP_FORMATS + ("ICO",)
+"""The bitmap formats read as files: those and Windows icons (``.ico``, of which the largest
+image is read)."""
 _BITMAPS = {
     # the other bitmap formats icon libraries ship, by their first bytes (Pillow reads them)
     "gif": (b"GIF87a", b"GIF89a"),
     "bmp": (b"BM",),
     "tiff": (b"II*\x00", b"MM\x00*"),
+    "ico": (b"\x00\x00\x01\x00",),
 }
 _NUMBER = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?")
 
@@ -60,8 +65,8 @@ def read_bytes(source: str | Path | bytes, *, max_bytes: int) -> tuple[bytes, st
 
 
 def sniff(data: bytes, name: str) -> str:
-    """``"svg"``, ``"png"``, ``"jpeg"``, ``"gif"``, ``"bmp"``, ``"tiff"`` or ``"webp"`` from
-    the content (the name is only a hint)."""
+    """``"svg"``, ``"png"``, ``"jpeg"``, ``"gif"``, ``"bmp"``, ``"tiff"``, ``"webp"`` or
+    ``"ico"`` from the content (the name is only a hint)."""
     if data.startswith(_PNG):
         return "png"
     if data.startswith(_JPEG):
@@ -75,9 +80,9 @@ def sniff(data: bytes, name: str) -> str:
     if head.startswith(b"<") or name.lower().endswith((".svg", ".xml")):
         return "svg"
     suffix = name.lower().rsplit(".", 1)[-1] if "." in name else ""
-    if suffix in ("png", "jpg", "jpeg", "gif", "bmp", "webp", "tif", "tiff"):
+    if suffix in ("png", "jpg", "jpeg", "gif", "bmp", "webp", "tif", "tiff", "ico"):
         raise InputError(f"{name}: not a valid {suffix.upper()} image (unrecognised content)")
-    raise InputError(f"{name}: unrecognised file format (expected SVG, SVGZ, PNG, JPEG, GIF, BMP, WebP or TIFF)")
+    raise InputError(f"{name}: unrecognised file format (expected SVG, SVGZ, PNG, JPEG, GIF, BMP, WebP, TIFF or ICO)")
 
 
 def gunzip(data: bytes, name: str, *, max_bytes: int) -> bytes:
@@ -112,7 +117,7 @@ def read_icon(source: str | Path | bytes, *, config: RasterConfig | None = None)
     try:
         if kind == "svg":
             return _read_svg(data, config)
-        return _read_bitmap(data, config)
+        return _read_bitmap(data, config, formats=FILE_FORMATS)
     except InputError as exc:
         if name != "<bytes>" and not str(exc).startswith(name):
             raise InputError(f"{name}: {exc}") from None
@@ -338,14 +343,14 @@ def bitmap_coverage(rgba: np.ndarray) -> tuple[np.ndarray, list[str]]:
     return coverage.astype(np.float32), warnings
 
 
-def _read_bitmap(data: bytes, config: RasterConfig) -> SourceIcon:
+def _read_bitmap(data: bytes, config: RasterConfig, *, formats: tuple[str, ...] = BITMAP_FORMATS) -> SourceIcon:
     from PIL import Image, UnidentifiedImageError
 
     Image.MAX_IMAGE_PIXELS = config.max_input_pixels
     try:
         # Only the formats icons come in: Pillow would otherwise open whatever the bytes
         # are (an EPS in a "data:image/png" URI runs Ghostscript to load).
-        with Image.open(io.BytesIO(data), formats=BITMAP_FORMATS) as im:
+        with Image.open(io.BytesIO(data), formats=formats) as im:
             w, h = im.size
             if w * h > config.max_input_pixels:
                 raise InputError(

@@ -134,3 +134,25 @@ def test_errors():
         read_curves(b"<svg")
     with pytest.raises(ValueError, match="view_box"):
         read_curves(svg('<path d="M0 0H1"/>'), (0, 0, 0, 10))
+
+
+def test_subpaths_far_outside_the_view_box_give_no_curves():
+    # Found by fuzzing: reuse samples every curve at pixel spacing, and a line to
+    # (-1e9, -1e9) asked for 60 billion samples.
+    svg = (
+        b'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 24 24"><path fill="none" stroke="#000" '
+        b'stroke-width="2" d="M1e9 1e9L-1e9 -1e9M4 4h16v16H4z"/></svg>'
+    )
+    (chain,) = read_curves(svg)
+    assert np.abs(chain.curves).max() <= 20
+
+
+def test_the_far_subpath_decomposes_without_running_out_of_memory():
+    from semlayer import decompose
+
+    svg = (
+        b'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 24 24"><g fill="none" stroke="#000" '
+        b'stroke-width="2"><path d="M1e9 1e9L-1e9 -1e9m8 10.5l6.5-6.5M8 6a2 2 0 0 1 2-2h8a2 2 0 0 1 2 2v8a2 2 0 0 1-2 '
+        b'2h-8a2 2 0 0 1-2-2z"/></g></svg>'
+    )
+    assert len(decompose(svg).layers) >= 1

@@ -54,6 +54,28 @@ def test_svg_that_draws_nothing_is_refused():
         rasterize(read_icon(svg_string('<rect x="0" y="0" width="10" height="10" stroke="none"/>')))
 
 
+def test_ink_over_the_whole_canvas_is_refused():
+    # A style sheet's stroke-width of 1e9 (found by fuzzing: it ran the segmenter's filters
+    # out of memory): the round caps of one short line paint every pixel.
+    svg = (
+        b'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 24 24"><path fill="none" stroke="#000" '
+        b'stroke-width="2" stroke-linecap="round" d="M12 17v4"/><style>path{stroke-width:1e9}</style></svg>'
+    )
+    with pytest.raises(InputError, match="covers the whole"):
+        rasterize(read_icon(svg))
+
+
+def test_a_declared_stroke_width_no_drawing_has_is_measured_instead():
+    svg = svg_string('<circle cx="256" cy="256" r="150"/>', '<rect x="50" y="40" width="200" height="120" fill="none"/>')
+    declared = read_icon(svg)
+    assert declared.stroke_width_user == 6.0
+    assert rasterize(declared).stroke_width == 6.0  # taken as declared
+    from dataclasses import replace
+
+    drawing = rasterize(replace(declared, stroke_width_user=5000.0))
+    assert drawing.stroke_width == pytest.approx(6.0, abs=0.06)  # measured, not 5000
+
+
 @pytest.mark.parametrize("size", [24, 48, 96, 512])
 def test_stroke_width_of_a_small_bitmap_is_measured_on_its_upsampled_edges(size):
     # A 24-unit icon with 2-unit strokes rendered to a PNG of `size` px: on the 512 px

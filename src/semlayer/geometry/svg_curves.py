@@ -144,6 +144,8 @@ def read_curves(svg_bytes: bytes, view_box: tuple[float, float, float, float] | 
             path.reify()  # the shape's own transform into its segments (iteration ignores it)
         subpaths = _subpaths(path, origin, ZERO_SEGMENT * size)
         for curves, lines, closed in subpaths:
+            if not _near(curves, vb):
+                continue  # reusing it would sample it at pixel spacing, however long it is
             if stroke_w > 0.0:
                 chains.append(CurveChain(curves.copy(), closed, "stroke", stroke_w, lines.copy(), element, clipped))
             if fill:
@@ -155,6 +157,25 @@ def read_curves(svg_bytes: bytes, view_box: tuple[float, float, float, float] | 
                 chains.append(CurveChain(c, True, "fill", 0.0, ln, element, clipped))
         element += 1
     return tuple(chains)
+
+
+FAR_OUTSIDE = 16.0
+"""Subpaths with a point further than this many view box sizes outside the view box (or not
+finite) give no curves to reuse: what of them is drawn is traced like any ink."""
+
+
+def _near(curves: np.ndarray, view_box: tuple[float, float, float, float]) -> bool:
+    """Whether all control points of ``curves`` ``(N, 4, 2)`` (user units) are finite and
+    lie within :data:`FAR_OUTSIDE` view box sizes of the view box."""
+    vx, vy, vw, vh = view_box
+    margin = FAR_OUTSIDE * max(vw, vh)
+    pts = np.asarray(curves, dtype=np.float64).reshape(-1, 2)
+    if not np.isfinite(pts).all():
+        return False
+    return bool(
+        (pts[:, 0] >= vx - margin).all() and (pts[:, 0] <= vx + vw + margin).all()
+        and (pts[:, 1] >= vy - margin).all() and (pts[:, 1] <= vy + vh + margin).all()
+    )
 
 
 def chains_to_pixels(chains: tuple[CurveChain, ...], scale: float, offset: tuple[float, float]) -> tuple[CurveChain, ...]:

@@ -190,6 +190,11 @@ def stroke_statistics(
     return width, uniformity
 
 
+MAX_DECLARED_STROKE = 0.25
+"""A stroke width the SVG declares is taken up to this share of the canvas's long side;
+beyond it, the width is measured on the drawing as for a bitmap."""
+
+
 def rasterize(source: SourceIcon, *, config: RasterConfig | None = None) -> Drawing:
     """Render ``source`` to ink coverage, threshold it and measure the stroke width."""
     config = config or RasterConfig()
@@ -202,13 +207,17 @@ def rasterize(source: SourceIcon, *, config: RasterConfig | None = None) -> Draw
     if not ink.any():
         what = "SVG draws nothing" if source.kind == "svg" else "image has no dark ink"
         raise InputError(f"{what} (no ink after rasterizing at {canvas.width}x{canvas.height})")
+    if ink.all():
+        raise InputError(f"ink covers the whole {canvas.width}x{canvas.height} canvas (nothing to decompose)")
     warnings = list(source.warnings)
     uniformity = None
     if config.stroke_width is not None:
         width = float(config.stroke_width)
-    elif source.stroke_width_user is not None:
+    elif source.stroke_width_user is not None and (
+        source.stroke_width_user / canvas.scale <= MAX_DECLARED_STROKE * max(canvas.width, canvas.height)
+    ):
         width = source.stroke_width_user / canvas.scale
-    else:
+    else:  # none declared, or one no drawing has (a stroke-width of 1e9): measured
         ramp = EDGE_RAMP
         if source.kind != "svg" and source.image is not None:  # upsampled: blurred edges
             ramp = max(EDGE_RAMP, UPSAMPLED_RAMP * max(canvas.width, canvas.height) / max(source.image.shape))

@@ -103,6 +103,11 @@ def test_svgz_input_gives_the_same_output_and_is_left_as_it_was(icon_file, tmp_p
         (svg_string('<rect width="5" height="5" stroke="none" fill="#fff"/>'), "draws nothing"),
         (b"\x89PNG\r\n\x1a\nthis is not really a png", "not a readable image"),
         (b"", "empty"),
+        # a grid of 150 dots (a dithered bitmap gives thousands: the order is cubic in them)
+        (svg_string(*(f'<circle cx="{20 + 36 * (k % 13)}" cy="{20 + 36 * (k // 13)}" r="8"/>' for k in range(150))),
+         "150 visible parts found; at most 128"),
+        (b'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 24 24"><path fill="none" stroke="#000" stroke-width="2" '
+         b'stroke-linecap="round" d="M12 17v4"/><style>path{stroke-width:1e9}</style></svg>', "ink covers the whole"),
     ],
 )
 def test_bad_input_exits_2_with_one_line_and_no_output(tmp_path, capsys, content, message):

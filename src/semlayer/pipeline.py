@@ -11,6 +11,7 @@ from pathlib import Path
 
 from semlayer import registry
 from semlayer.config import PipelineConfig
+from semlayer.errors import InputError
 from semlayer.io.read import read_icon
 from semlayer.stages.complete import complete, settle
 from semlayer.stages.merge import merge_fragments
@@ -60,6 +61,10 @@ def decompose(source: str | Path | bytes, *, config: PipelineConfig | None = Non
     # 2. Segment into visible part instances, each one connected component.
     with _timed(timings, "segment"):
         visible = segment(drawing, backend=segmenter)
+    if len(visible) > MAX_PARTS:
+        raise InputError(
+            f"{len(visible)} visible parts found; at most {MAX_PARTS} are decomposed (this is not a line-art icon)"
+        )
 
     # 3. Amodal completion of every instance.
     with _timed(timings, "complete"):
@@ -115,6 +120,11 @@ def decompose(source: str | Path | bytes, *, config: PipelineConfig | None = Non
     )
 
 
+MAX_PARTS = 128
+"""Drawings that segment into more visible parts are refused: the exact order has a
+transitivity constraint per triple of parts (a million at about 100 parts, which take 8 s),
+and the icons of 18 libraries have at most about 50 parts; a photograph or a dithered
+bitmap gives thousands."""
 UNDRAWN_MIN_AREA = 0.25
 """Undrawn ink pieces need this many ``w**2`` pixels ..."""
 UNDRAWN_MIN_THICKNESS = 0.3

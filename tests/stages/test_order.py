@@ -180,3 +180,19 @@ def test_invalid_arguments_raise():
         build_problem([box(0, 1, 0, 1)], [box(0, 1, 0, 1)], objective="nope")
     with pytest.raises(ValueError, match="solver"):
         solve(OrderProblem(2, (), np.zeros((2, 2))), solver="nope")
+
+
+def test_more_than_64_parts_get_coverage_terms_past_one_word():
+    # Found by fuzzing: the pixels' signatures were one int64, which overflowed at part 64.
+    # A row of 70 small squares, and a bar under the last three whose hidden middle they cover.
+    shape = (20, 300)
+    squares = [box(2, 6, 4 * k, 4 * k + 3, shape) for k in range(70)]
+    bar_visible = box(10, 14, 0, 300, shape)
+    bar_amodal = bar_visible | box(2, 14, 268, 280, shape)
+    covers = [box(2, 6, 4 * k, 4 * k + 3, shape) | box(6, 10, 4 * k, 4 * k + 3, shape) for k in (67, 68, 69)]
+    visible = squares[:67] + covers + [bar_visible]
+    amodal = squares[:67] + covers + [bar_amodal]
+    problem = build_problem(visible, amodal, objective="weighted")
+    rewards = {t.coverers for t in problem.terms if t.part == 70 and t.weight > 0}
+    assert rewards and all(c >> 67 and c < (1 << 70) for c in rewards)
+    assert {k for c in rewards for k in range(70) if c >> k & 1} == {67, 68, 69}

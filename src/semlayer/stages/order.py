@@ -124,19 +124,27 @@ def build_problem(
             if d:
                 terms.append(CoverageTerm(i, d, -lam))
     elif n:
-        # Signature of each pixel: which fill regions contain it.
-        code = np.zeros(visible[0].shape, dtype=np.int64)
+        # Signature of each pixel: which fill regions contain it, as bits in 64-bit words
+        # (one word up to 64 parts).
+        words = (n + 63) // 64
+        code = np.zeros(visible[0].shape + (words,), dtype=np.uint64)
         for j, f in enumerate(fills):
-            code |= f.astype(np.int64) << j
+            code[..., j // 64] |= f.astype(np.uint64) << np.uint64(j % 64)
         for i in range(n):
-            others = code & ~np.int64(1 << i)
+            others = code.copy()
+            others[..., i // 64] &= ~np.uint64(1 << (i % 64))
             for region, sign in ((extras[i], 1.0), (penalty[i], -lam)):
                 sig = others[region]
-                sig = sig[sig != 0]
+                sig = sig[sig.any(axis=1)]
                 if sig.size == 0:
                     continue
-                values, counts = np.unique(sig, return_counts=True)
-                for v, c in zip(values.tolist(), counts.tolist()):
+                if words == 1:
+                    values, counts = np.unique(sig[:, 0], return_counts=True)
+                    masks = values.tolist()
+                else:
+                    rows, counts = np.unique(sig, axis=0, return_counts=True)
+                    masks = [sum(int(w) << (64 * k) for k, w in enumerate(row)) for row in rows]
+                for v, c in zip(masks, counts.tolist()):
                     terms.append(CoverageTerm(i, int(v), sign * float(c)))
     pairwise = tie_break([int(a.sum()) for a in amodal])
     if prior is not None:
@@ -283,10 +291,12 @@ def tie_break(areas: Sequence[int]) -> np.ndarray:
     if n < 2:
         return t
     eps = 0.4 / (n * (n - 1) / 2)
-    for i in range(n):
-        for j in range(n):
-            if i != j and (areas[i], j) < (areas[j], i):
-                t[i, j] = eps
+    a = np.asarray(areas, dtype=np.int64)
+    idx = np.arange(n)
+    # (areas[i], j) < (areas[j], i), as tuples compare
+    smaller = (a[:, None] < a[None, :]) | ((a[:, None] == a[None, :]) & (idx[None, :] < idx[:, None]))
+    t[smaller] = eps
+    np.fill_diagonal(t, 0.0)
     return t
 
 

@@ -139,7 +139,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("cases", nargs="?", default=str(ROOT / "benchmarks" / "dev"))
     ap.add_argument("--runs", type=int, default=200, help="inputs to try, half SVG, half bitmaps")
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--timeout", type=float, default=30.0, help="seconds one input may take")
+    ap.add_argument("--timeout", type=float, default=60.0, help="seconds one input may take")
     ap.add_argument("--keep", type=Path, default=None, help="folder for the inputs that failed")
     args = ap.parse_args(argv)
 

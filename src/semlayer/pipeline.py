@@ -15,7 +15,7 @@ from semlayer.errors import InputError
 from semlayer.io.read import read_icon
 from semlayer.stages.complete import complete, settle
 from semlayer.stages.merge import merge_fragments
-from semlayer.stages.order import order_layers
+from semlayer.stages.order import MILP_TIME_LIMIT, NOT_PROVEN, order_layers
 from semlayer.stages.rasterize import rasterize
 from semlayer.stages.segment import segment
 from semlayer.stages.vectorize import vectorize, vectorize_parts
@@ -104,6 +104,8 @@ def decompose(source: str | Path | bytes, *, config: PipelineConfig | None = Non
                 solid = _solid_pieces(drawing, layers, visible, vectorizer, drawn=drawn)
 
     warnings = list(drawing.warnings)
+    if result.solver == NOT_PROVEN:
+        warnings.append(f"the layer order of {len(merged)} parts is the best found in {MILP_TIME_LIMIT:g} s, not proven optimal")
     warnings.extend(off_domain)
     if solid is not None:
         layers, visible, note = solid

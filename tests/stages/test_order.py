@@ -196,3 +196,17 @@ def test_more_than_64_parts_get_coverage_terms_past_one_word():
     rewards = {t.coverers for t in problem.terms if t.part == 70 and t.weight > 0}
     assert rewards and all(c >> 67 and c < (1 << 70) for c in rewards)
     assert {k for c in rewards for k in range(70) if c >> k & 1} == {67, 68, 69}
+
+
+def test_past_the_time_limit_the_best_order_found_is_used(monkeypatch):
+    import semlayer.stages.order as order_module
+    from semlayer.stages.order import NOT_PROVEN, OrderProblem, solve
+
+    rng = np.random.default_rng(0)
+    n = 40
+    problem = OrderProblem(n, (), rng.random((n, n)))
+    monkeypatch.setattr(order_module, "MILP_TIME_LIMIT", 1e-4)
+    result = solve(problem, solver="milp")
+    assert result.solver == NOT_PROVEN
+    assert sorted(result.order) == list(range(n))
+    assert result.objective == pytest.approx(objective_value(problem, result.order))

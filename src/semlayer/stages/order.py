@@ -300,6 +300,13 @@ def tie_break(areas: Sequence[int]) -> np.ndarray:
     return t
 
 
+MILP_TIME_LIMIT = 20.0
+"""Seconds HiGHS may spend on one order. Icons with up to about 50 parts are solved in well
+under a second; past the limit (a hundred parts of noise) the best order found is used."""
+NOT_PROVEN = "milp (time limit: best order found)"
+""":attr:`OrderResult.solver` of an order that the time limit left unproven."""
+
+
 def solve(problem: OrderProblem, *, solver: str = "auto", dp_max_parts: int = 14) -> OrderResult:
     """Solve the ordering ILP exactly."""
     if solver not in ("auto", "milp", "dp"):
@@ -428,14 +435,21 @@ def _solve_milp(problem: OrderProblem) -> OrderResult:
         constraints=LinearConstraint(a, np.array(lo), np.array(hi)),
         integrality=np.ones(nv),
         bounds=Bounds(0, 1),
+        options={"time_limit": MILP_TIME_LIMIT},
     )
     if res.x is None:
-        raise RuntimeError(f"ordering ILP failed: {res.message}")
+        if res.status != 1:  # 1: the time limit, with no integer solution found yet
+            raise RuntimeError(f"ordering ILP failed: {res.message}")
+        # The pairwise preferences alone: each part above those it is preferred over.
+        order = tuple(int(i) for i in np.argsort((problem.pairwise - problem.pairwise.T).sum(axis=1), kind="stable"))
+        return OrderResult(order, objective_value(problem, order), NOT_PROVEN)
     x = np.round(res.x[:nx]).astype(int)
     above = np.zeros(n, dtype=int)
     for (i, j), k in xi.items():
         above[i] += x[k]
     order = tuple(int(i) for i in np.argsort(above, kind="stable"))
+    if res.status == 1:  # the time limit: the best order found, not proven optimal
+        return OrderResult(order, objective_value(problem, order), NOT_PROVEN)
     return OrderResult(order, float(-res.fun), "milp")
 
 

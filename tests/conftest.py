@@ -64,3 +64,15 @@ def benchmark_script():
         return mod
 
     return load
+
+
+def load_benchmark(name: str):
+    """The module of ``benchmarks/<name>.py`` (the folder is not a package)."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parent.parent / "benchmarks" / f"{name}.py"
+    spec = importlib.util.spec_from_file_location(f"benchmark_{name}", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module

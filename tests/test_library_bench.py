@@ -1,18 +1,12 @@
 """``benchmarks/library.py`` on a two-icon Iconify set: its fidelity and layer tallies."""
 
-import importlib.util
 import json
 import re
 from pathlib import Path
 
+from tests.conftest import load_benchmark
+
 ROOT = Path(__file__).resolve().parent.parent
-
-
-def _library():
-    spec = importlib.util.spec_from_file_location("library_bench", ROOT / "benchmarks" / "library.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
 
 
 def test_a_line_icon_and_a_solid_glyph_are_tallied(tmp_path, capsys):
@@ -29,7 +23,7 @@ def test_a_line_icon_and_a_solid_glyph_are_tallied(tmp_path, capsys):
     }
     path = tmp_path / "icons.json"
     path.write_text(json.dumps(icons))
-    assert _library().main([str(path), "--jobs", "1"]) == 0
+    assert load_benchmark("library").main([str(path), "--jobs", "1"]) == 0
     out = capsys.readouterr().out
     assert "2 icons, 0 failed" in out
     layers, filled = map(int, re.search(r"(\d+) layers, (\d+) \(", out).groups())

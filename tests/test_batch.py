@@ -135,7 +135,7 @@ def test_an_internal_error_is_reported_per_icon_and_exits_1(library, tmp_path, m
     "args, message",
     [
         (["/no/such/icons"], "no such file or folder"),
-        (["EMPTY"], "no icon files (SVG, SVGZ, PNG, JPEG, GIF, BMP, WebP, TIFF) in"),
+        (["EMPTY"], "no icon files (SVG, SVGZ, PNG, JPEG, GIF, BMP, WebP, TIFF, ICO, ICNS) in"),
         (["-"], "not stdin"),
     ],
 )

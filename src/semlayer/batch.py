@@ -1,6 +1,6 @@
 """Many icons in one call: ``semlayer batch INPUT... -o OUT_DIR``.
 
-For icon libraries: every icon file (SVG, SVGZ, PNG, JPEG, GIF, BMP, WebP, TIFF) named (or found in a named folder, ``--recursive``
+For icon libraries: every icon file (SVG, SVGZ, PNG, JPEG, GIF, BMP, WebP, TIFF, ICO, ICNS) named (or found in a named folder, ``--recursive``
 for its subfolders) is decomposed with one configuration, in ``jobs`` processes, and written
 to ``OUT_DIR`` as ``<name>.svg`` (folders keep their subfolder structure), with
 ``<name>.json`` and ``<name>.png`` when asked. One bad icon does not stop the others: it is
@@ -26,7 +26,7 @@ from pathlib import Path
 from semlayer.config import PipelineConfig
 from semlayer.errors import InputError, SemlayerError
 
-SUFFIXES = (".svg", ".svgz", ".png", ".jpg", ".jpeg", ".gif", ".bmp", ".webp", ".tif", ".tiff", ".ico")
+SUFFIXES = (".svg", ".svgz", ".png", ".jpg", ".jpeg", ".gif", ".bmp", ".webp", ".tif", ".tiff", ".ico", ".icns")
 SUMMARY = "summary.json"
 LOW_FIDELITY = 0.9
 """Icons whose output reproduces less than this share of the input's ink are listed apart."""
@@ -69,7 +69,7 @@ def collect(inputs: list[str], *, recursive: bool = False, exclude: str | None =
             )
             if not found:
                 where = f"{item} or its subfolders" if recursive else item
-                raise InputError(f"no icon files (SVG, SVGZ, PNG, JPEG, GIF, BMP, WebP, TIFF) in {where}")
+                raise InputError(f"no icon files (SVG, SVGZ, PNG, JPEG, GIF, BMP, WebP, TIFF, ICO, ICNS) in {where}")
             tasks.extend(Task(str(p), p.relative_to(path).with_suffix("").as_posix()) for p in found)
         elif path.is_file():
             tasks.append(Task(str(path), path.with_suffix("").name))

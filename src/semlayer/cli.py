@@ -28,7 +28,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="semlayer", description="Give flattened icons their layers back.")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     d = sub.add_parser("decompose", help="flattened icon in, layered editable SVG out")
-    d.add_argument("input", help="SVG, SVGZ, PNG, JPEG, GIF, BMP, WebP, TIFF or ICO file ('-' for stdin)")
+    d.add_argument("input", help="SVG, SVGZ, PNG, JPEG, GIF, BMP, WebP, TIFF, ICO or ICNS file ('-' for stdin)")
     d.add_argument("-o", "--output", required=True, help="layered SVG to write ('-' for stdout; a .svgz name is gzip-compressed)")
     d.add_argument("--json", metavar="FILE", help="write a JSON report of parts and timings")
     d.add_argument("--preview", metavar="FILE.png", help="write a preview sheet (PNG)")
@@ -36,7 +36,7 @@ def build_parser() -> argparse.ArgumentParser:
     b = sub.add_parser(
         "batch",
         help="many icons (files or folders) in, one layered SVG each into a folder",
-        description="Decompose every icon file (SVG, SVGZ, PNG, JPEG, GIF, BMP, WebP, TIFF, ICO) named or found in the named folders into "
+        description="Decompose every icon file (SVG, SVGZ, PNG, JPEG, GIF, BMP, WebP, TIFF, ICO, ICNS) named or found in the named folders into "
         "OUT_DIR (<name>.svg, folders keep their structure), with OUT_DIR/summary.json listing "
         "each icon's status, parts, seconds and fidelity. A bad icon is reported and skipped; "
         "exit 2 if any was bad, 1 on an internal error.",

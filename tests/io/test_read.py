@@ -295,6 +295,30 @@ def test_a_windows_icon_reads_its_largest_image(tmp_path):
         read_icon(fake)
 
 
+def test_a_macos_icon_reads_its_largest_image(tmp_path):
+    yy, xx = np.mgrid[0:128, 0:128]
+    ring = np.abs(np.hypot(yy - 64, xx - 64) - 40) < 6
+    grey = np.where(ring, 0, 255).astype(np.uint8)
+    buf = io.BytesIO()
+    Image.fromarray(grey).convert("RGBA").save(buf, format="ICNS")
+    with Image.open(io.BytesIO(buf.getvalue())) as im:
+        largest = im.size
+    path = tmp_path / "ring.icns"
+    path.write_bytes(buf.getvalue())
+    got = read_icon(path)
+    assert got.kind == "raster" and got.view_box == (0.0, 0.0, float(largest[0]), float(largest[1]))
+    want = np.asarray(Image.fromarray(grey).resize(largest, Image.Resampling.NEAREST)) < 128
+    ink = got.image > 0.5
+    assert (ink & want).sum() / (ink | want).sum() > 0.9
+    with pytest.raises(InputError, match="not a readable image") as info:
+        read_icon(b"icns\x00\x00\x00\x40" + b"\xff" * 56)
+    assert "\n" not in str(info.value)
+    fake = tmp_path / "x.icns"
+    fake.write_bytes(b"\x01\x02\x03\x04" * 10)
+    with pytest.raises(InputError, match="not a valid ICNS image"):
+        read_icon(fake)
+
+
 def test_a_broken_gif_is_one_line_error():
     with pytest.raises(InputError, match="not a readable image") as info:
         read_icon(b"GIF89a" + b"\x00" * 30)

@@ -22,15 +22,16 @@ _GZIP = b"\x1f\x8b"
 BITMAP_FORMATS = ("PNG", "JPEG", "GIF", "BMP", "WEBP", "TIFF")
 """The bitmap formats read inside an SVG (Pillow's names); anything else is refused, whatever
 it claims."""
-FILE_FORMATS = BITMAP_FORMATS + ("ICO",)
-"""The bitmap formats read as files: those and Windows icons (``.ico``, of which the largest
-image is read)."""
+FILE_FORMATS = BITMAP_FORMATS + ("ICO", "ICNS")
+"""The bitmap formats read as files: those, Windows icons (``.ico``) and macOS icons
+(``.icns``), of each of which the largest image is read."""
 _BITMAPS = {
     # the other bitmap formats icon libraries ship, by their first bytes (Pillow reads them)
     "gif": (b"GIF87a", b"GIF89a"),
     "bmp": (b"BM",),
     "tiff": (b"II*\x00", b"MM\x00*"),
     "ico": (b"\x00\x00\x01\x00",),
+    "icns": (b"icns",),
 }
 _NUMBER = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?")
 
@@ -65,8 +66,8 @@ def read_bytes(source: str | Path | bytes, *, max_bytes: int) -> tuple[bytes, st
 
 
 def sniff(data: bytes, name: str) -> str:
-    """``"svg"``, ``"png"``, ``"jpeg"``, ``"gif"``, ``"bmp"``, ``"tiff"``, ``"webp"`` or
-    ``"ico"`` from the content (the name is only a hint)."""
+    """``"svg"``, ``"png"``, ``"jpeg"``, ``"gif"``, ``"bmp"``, ``"tiff"``, ``"webp"``,
+    ``"ico"`` or ``"icns"`` from the content (the name is only a hint)."""
     if data.startswith(_PNG):
         return "png"
     if data.startswith(_JPEG):
@@ -80,9 +81,9 @@ def sniff(data: bytes, name: str) -> str:
     if head.startswith(b"<") or name.lower().endswith((".svg", ".xml")):
         return "svg"
     suffix = name.lower().rsplit(".", 1)[-1] if "." in name else ""
-    if suffix in ("png", "jpg", "jpeg", "gif", "bmp", "webp", "tif", "tiff", "ico"):
+    if suffix in ("png", "jpg", "jpeg", "gif", "bmp", "webp", "tif", "tiff", "ico", "icns"):
         raise InputError(f"{name}: not a valid {suffix.upper()} image (unrecognised content)")
-    raise InputError(f"{name}: unrecognised file format (expected SVG, SVGZ, PNG, JPEG, GIF, BMP, WebP, TIFF or ICO)")
+    raise InputError(f"{name}: unrecognised file format (expected SVG, SVGZ, PNG, JPEG, GIF, BMP, WebP, TIFF, ICO or ICNS)")
 
 
 def gunzip(data: bytes, name: str, *, max_bytes: int) -> bytes:

@@ -105,7 +105,7 @@ def test_svgz_input_gives_the_same_output_and_is_left_as_it_was(icon_file, tmp_p
         (b"", "empty"),
         # a grid of 150 dots (a dithered bitmap gives thousands: the order is cubic in them)
         (svg_string(*(f'<circle cx="{20 + 36 * (k % 13)}" cy="{20 + 36 * (k // 13)}" r="8"/>' for k in range(150))),
-         "150 visible parts found; at most 128"),
+         "visible parts found; at most 128"),
         (b'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 24 24"><path fill="none" stroke="#000" stroke-width="2" '
          b'stroke-linecap="round" d="M12 17v4"/><style>path{stroke-width:1e9}</style></svg>', "ink covers the whole"),
     ],

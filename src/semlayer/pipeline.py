@@ -11,7 +11,6 @@ from pathlib import Path
 
 from semlayer import registry
 from semlayer.config import PipelineConfig
-from semlayer.errors import InputError
 from semlayer.io.read import read_icon
 from semlayer.stages.complete import complete, settle
 from semlayer.stages.merge import merge_fragments
@@ -34,7 +33,7 @@ def _timed(timings: dict[str, float], stage: str) -> Iterator[None]:
 def decompose(source: str | Path | bytes, *, config: PipelineConfig | None = None) -> LayeredIcon:
     """Turn a flattened monochrome line-art icon into ordered, completed, vectorized layers.
 
-    ``source``: a path to an icon file (SVG, SVGZ, PNG, JPEG, GIF, BMP, WebP or TIFF),
+    ``source``: a path to an icon file (SVG, SVGZ, PNG, JPEG, GIF, BMP, WebP, TIFF, ICO or ICNS),
     ``"-"`` for standard input, or the file's bytes. Raises
     :class:`semlayer.errors.InputError` for unusable input.
 
@@ -60,11 +59,7 @@ def decompose(source: str | Path | bytes, *, config: PipelineConfig | None = Non
 
     # 2. Segment into visible part instances, each one connected component.
     with _timed(timings, "segment"):
-        visible = segment(drawing, backend=segmenter)
-    if len(visible) > MAX_PARTS:
-        raise InputError(
-            f"{len(visible)} visible parts found; at most {MAX_PARTS} are decomposed (this is not a line-art icon)"
-        )
+        visible = segment(drawing, backend=segmenter, max_parts=MAX_PARTS)
 
     # 3. Amodal completion of every instance.
     with _timed(timings, "complete"):

@@ -692,3 +692,22 @@ def test_a_solid_piece_beside_line_art_is_drawn_solid_and_the_line_art_kept():
     assert solid[0].part.id in {p.id for p in icon.visible_parts}
     off = replace(config, vectorize=replace(config.vectorize, solid_reading=False))
     assert ink_fidelity(icon.drawing, decompose(svg, config=off).layers) < 0.9
+
+
+@pytest.mark.parametrize("shape", ["ring", "dot"])
+def test_too_many_parts_are_refused_before_their_masks_are_built(monkeypatch, shape):
+    from semlayer.backends.classical import segment as classical
+    from semlayer.stages.segment import TooManyParts
+
+    # 12 x 12 rings (144 faces) or dots (144 blobs seeded by no face)
+    def element(k):
+        x, y = 24 + 40 * (k % 12), 24 + 40 * (k // 12)
+        return f'<circle cx="{x}" cy="{y}" r="12"/>' if shape == "ring" else f'<path d="M{x} {y}h.01" fill="none"/>'
+
+    drawing = drawing_of(*(element(k) for k in range(144)))
+    assert len(ClassicalSegmenter().segment(drawing, max_parts=144)) == 144
+    built = []
+    monkeypatch.setattr(classical, "VisiblePart", lambda **kw: built.append(kw))
+    with pytest.raises(TooManyParts, match=r"^(at least )?1(29|44) visible parts found; at most 128 are decomposed") as info:
+        ClassicalSegmenter().segment(drawing, max_parts=128)
+    assert info.value.limit == 128 and built == []

@@ -1,4 +1,4 @@
-"""Read an icon file (SVG or gzip-compressed SVGZ; PNG, JPEG, GIF, BMP, WebP or TIFF) into a
+"""Read an icon file (SVG or gzip-compressed SVGZ; PNG, JPEG, GIF, BMP, WebP, TIFF, ICO or ICNS) into a
 :class:`~semlayer.types.SourceIcon`."""
 
 from __future__ import annotations

@@ -150,14 +150,15 @@ def stroke_statistics(
     contours = [c for c in find_contours(np.pad(cov, 1), 0.5) if len(c) >= 3]
     if not contours:
         return _solid_width(ink), 0.0
-    pts, tangents = [], []
-    for c in contours:
-        xy = np.stack([c[:, 1] - 0.5, c[:, 0] - 0.5], axis=1)  # padded index -> pixel coords
-        d = np.roll(xy, -1, axis=0) - np.roll(xy, 1, axis=0)
-        pts.append(xy)
-        tangents.append(d)
-    xy = np.concatenate(pts)
-    tan = np.concatenate(tangents)
+    # All contours at once (noise has tens of thousands): each point's tangent runs from
+    # the point before it to the point after it on its own (closed) contour.
+    lengths = np.array([len(c) for c in contours])
+    rc = np.concatenate(contours)
+    xy = np.stack([rc[:, 1] - 0.5, rc[:, 0] - 0.5], axis=1)  # padded index -> pixel coords
+    starts = np.repeat(np.cumsum(lengths) - lengths, lengths)
+    n = np.repeat(lengths, lengths)
+    k = np.arange(len(xy)) - starts
+    tan = xy[starts + (k + 1) % n] - xy[starts + (k - 1) % n]
     norm = np.linalg.norm(tan, axis=1)
     good = norm > 1e-9
     xy, tan = xy[good], tan[good] / norm[good, None]

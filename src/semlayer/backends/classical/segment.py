@@ -149,14 +149,23 @@ class ClassicalSegmenter:
     pixels: smaller ones are the ink wedges where strokes meet at a sharp tip or at a
     grazing junction, part of the outline they sit on (a free-standing dot stays a part)."""
 
-    def segment(self, drawing: Drawing) -> list[VisiblePart]:
+    def segment(self, drawing: Drawing, *, max_parts: int | None = None) -> list[VisiblePart]:
+        """The visible parts; more than ``max_parts`` raise
+        :class:`~semlayer.stages.segment.TooManyParts` before any mask is built."""
         from scipy import ndimage
+
+        def check(count: int, *, at_least: bool) -> None:
+            if max_parts is not None and count > max_parts:
+                from semlayer.stages.segment import TooManyParts
+
+                raise TooManyParts(count, max_parts, at_least=at_least)
 
         ink = drawing.ink
         w = float(drawing.stroke_width)
 
         # 1. Faces between strokes; the border-touching region is the background.
         faces, white = find_faces(ink, self.min_face_area * w * w)
+        check(int(faces.max()), at_least=True)
         ink2 = ~white  # ink plus junction specks
 
         # Nearest white pixel of every ink pixel, the distance to it, and its face.
@@ -191,6 +200,7 @@ class ClassicalSegmenter:
         seed_id[thin_labels > 0] = thin_labels[thin_labels > 0] + n_faces
         seed_id[open_labels > 0] = open_labels[open_labels > 0] + n_faces + n_thin
         kinds = ["closed"] * n_faces + ["thin"] * n_thin + ["open"] * n_open
+        check(len(kinds), at_least=True)
         # A separate piece of ink with one white region all round it and no seed (a dot or
         # a short dash, on the background or inside a face) is a part of its own: its
         # nearest seed lies across white and belongs to another shape.
@@ -206,10 +216,12 @@ class ClassicalSegmenter:
                 if len(np.unique(faces[win][ring])) <= 1:
                     seed_id[win][blob] = len(kinds) + 1
                     kinds.append("thin")
+                    check(len(kinds), at_least=True)
         if not kinds:
             # Nothing but strokes around the background: each ink blob is one part.
             seed_id = _large_components(ink2, 1)
             kinds = ["thin"] * int(seed_id.max())
+        check(len(kinds), at_least=False)
         box = bbox(ink2 | (seed_id > 0), 1)
         crop = seed_id[box]
         _, (jy, jx) = ndimage.distance_transform_edt(crop == 0, return_indices=True)

@@ -95,3 +95,18 @@ def test_stroke_width_of_a_small_bitmap_is_measured_on_its_upsampled_edges(size)
     Image.fromarray((255 - 255 * cov).round().astype(np.uint8)).save(buf, format="PNG")
     drawing = rasterize(read_icon(buf.getvalue()))
     assert drawing.stroke_width == pytest.approx(2 / 24 * 512, rel=0.05)
+
+
+def test_render_follows_plain_href_as_well_as_xlink_href():
+    from semlayer.stages.rasterize import render_svg
+
+    def doc(attr, ns=""):
+        return (
+            f'<svg xmlns="http://www.w3.org/2000/svg"{ns} viewBox="0 0 24 24"><defs><path id="a" d="M4 4h16v16H4z"/></defs>'
+            f'<use {attr}="#a" fill="none" stroke="#000" stroke-width="2"/></svg>'
+        ).encode()
+
+    canvas = make_canvas((0, 0, 24, 24), 96)
+    plain = render_svg(doc("href"), canvas) >= 0.5
+    xlink = render_svg(doc("xlink:href", ' xmlns:xlink="http://www.w3.org/1999/xlink"'), canvas) >= 0.5
+    assert plain.sum() > 500 and np.array_equal(plain, xlink)

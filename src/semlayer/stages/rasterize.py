@@ -31,6 +31,12 @@ def render_svg(svg_bytes: bytes, canvas: Canvas) -> np.ndarray:
     ET.register_namespace("", SVG_NS)  # serialize without ns0: prefixes (skia needs plain tags)
     ET.register_namespace("xlink", XLINK_NS)
     root = ET.fromstring(svg_bytes)
+    # Skia follows only xlink:href; SVG 2's plain href (on <use>, in Iconify's tdesign set)
+    # would draw nothing.
+    for el in root.iter():
+        if "href" in el.attrib:
+            ref = el.attrib.pop("href")
+            el.attrib.setdefault(f"{{{XLINK_NS}}}href", ref)
     vx, vy, vw, vh = canvas.view_box
     root.set("viewBox", f"{vx} {vy} {vw} {vh}")
     root.set("width", str(canvas.width * 1.0 * vw / (canvas.scale * canvas.width)))

@@ -43,7 +43,8 @@ def _png_of(data: bytes, view_box: tuple[float, float, float, float], size: int)
 
 def _settled(data: bytes, view_box: tuple[float, float, float, float]) -> bytes:
     """``data`` with its SMIL animations applied as they end (unchanged without any, or
-    where they end on an empty drawing, as the reader does)."""
+    where they end on an empty drawing; where the document draws nothing either, the
+    frame the reader picks)."""
     if b"<animate" not in data and b"<set" not in data:
         return data
     import xml.etree.ElementTree as ET
@@ -56,7 +57,16 @@ def _settled(data: bytes, view_box: tuple[float, float, float, float]) -> bytes:
     root = ET.fromstring(data)
     settle_animations(root, [])
     settled = ET.tostring(root)
-    return settled if (render_svg(settled, make_canvas(view_box, 128)) > 0.05).any() else data
+    if (render_svg(settled, make_canvas(view_box, 512)) >= 0.5).any():
+        return settled
+    if (render_svg(data, make_canvas(view_box, 512)) >= 0.5).any():
+        return data
+    # Neither the end nor the document draws anything: the reader's frame.
+    from semlayer.io.read import _busiest_frame
+    from semlayer.io.svg_safe import to_bytes
+
+    frame = _busiest_frame(data, view_box, 512)
+    return data if frame is None else to_bytes(frame[0])
 
 
 def _one(task: tuple) -> dict:

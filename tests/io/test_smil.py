@@ -155,3 +155,76 @@ def test_an_exit_animation_that_ends_on_nothing_reads_the_document_as_it_stands(
     assert b'stroke-dashoffset' not in icon.svg_bytes
     layered = decompose(svg)
     assert len(layered.layers) == 1 and layered.layers[0].part.kind == "closed"
+
+
+@pytest.mark.parametrize(
+    "attrs,fraction,value",
+    [
+        ('values="0;11"', 0.5, "5.5"),
+        ('values="12 12;0 0"', 0.25, "9 9"),
+        ('values="0;2;0" keyTimes="0;.2;1"', 0.1, "1"),
+        ('values="0;2;0" keyTimes="0;.2;1"', 0.6, "1"),
+        ('values="0;1" calcMode="discrete"', 0.7, "0"),
+        ('from="1" to="3"', 0.5, "2"),
+        ('values="red;blue"', 0.6, "red"),
+        ('values="0;11"', 1.0, "11"),
+    ],
+)
+def test_a_frame_interpolates_key_values(attrs, fraction, value):
+    from semlayer.io.smil import _value_at
+
+    el = ET.fromstring(f'<animate {NS} attributeName="r" dur="1s" {attrs}/>')
+    assert _value_at(el, fraction) == value
+
+
+PULSE = (
+    '<circle cx="12" cy="12" r="0" fill="#000"><animate attributeName="r" dur="1.2s" repeatCount="indefinite" '
+    'values="0;11"/><animate attributeName="opacity" dur="1.2s" repeatCount="indefinite" values="1;0"/></circle>'
+)
+RING = (
+    '<path fill="#000" d="M12,1A11,11,0,1,0,23,12,11,11,0,0,0,12,1Zm0,20a9,9,0,1,1,9-9A9,9,0,0,1,12,21Z" '
+    'transform="matrix(0 0 0 0 12 12)"><animateTransform attributeName="transform" dur="1.2s" repeatCount="indefinite" '
+    'type="translate" values="12 12;0 0"/><animateTransform additive="sum" attributeName="transform" dur="1.2s" '
+    'repeatCount="indefinite" type="scale" values="0;1"/></path>'
+)
+
+
+@pytest.mark.parametrize("body", [PULSE, RING])
+def test_animations_that_never_rest_on_a_drawing_give_their_busiest_frame(body):
+    """svg-spinners' pulses loop for ever from nothing (r 0, or scaled to 0): neither the
+    end nor the document draws anything, so the frame of the first cycle with the most ink
+    is read, with a warning that names its time."""
+    from semlayer.io.read import read_icon
+
+    svg = f'<svg {NS} viewBox="0 0 24 24">{body}</svg>'.encode()
+    icon = read_icon(svg)
+    assert any("the frame at" in w for w in icon.warnings) and b"animate" not in icon.svg_bytes
+    ink = render_svg(icon.svg_bytes, make_canvas((0, 0, 24, 24), 96)) >= 0.5
+    assert ink[48, 48] == (body is PULSE)  # a disc; the ring is hollow
+    assert 10 < np.count_nonzero(ink[48]) < 96  # grown part of the way, not to nothing
+    assert len(decompose(svg).layers) == 1
+
+
+def test_a_frame_composes_additive_transforms_in_begin_order():
+    root, warnings = parse_svg(f'<svg {NS} viewBox="0 0 24 24">{RING}</svg>'.encode(), animations=0.6)
+    assert by_id_free_path(root).get("transform") == "translate(6 6) scale(0.5)"
+    assert any("the frame at 0.6 s" in w for w in warnings)
+
+
+def by_id_free_path(root: ET.Element) -> ET.Element:
+    return next(el for el in root.iter() if local_name(el.tag) == "path")
+
+
+def test_animations_that_end_faint_read_the_document_instead():
+    """Dots that fade to 20 % opacity end on no ink the rasterizer sees: the document (its
+    first dot at full opacity) is read, not refused as empty."""
+    from semlayer.io.read import read_icon
+
+    svg = (
+        f'<svg {NS} viewBox="0 0 24 24"><circle cx="4" cy="12" r="3"><animate fill="freeze" attributeName="opacity" '
+        'dur="0.75s" values="1;.2"/></circle><circle cx="12" cy="12" r="3" opacity=".4"><animate fill="freeze" '
+        'attributeName="opacity" dur="0.75s" begin="0.15s" values="1;.2"/></circle></svg>'
+    ).encode()
+    icon = read_icon(svg)
+    assert any("exit animation" in w for w in icon.warnings)
+    assert len(decompose(svg).layers) == 1

@@ -6,6 +6,7 @@ from __future__ import annotations
 import io
 import math
 import re
+import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
@@ -140,11 +141,42 @@ def _length(value: str | None) -> float | None:
     return number * factor if factor else None
 
 
-def _draws_anything(svg: bytes, view_box: tuple[float, float, float, float]) -> bool:
-    """Whether the document puts any ink on a small canvas (a cheap emptiness test)."""
+def _draws_anything(svg: bytes, view_box: tuple[float, float, float, float], size: int = 512) -> bool:
+    """Whether the document puts ink on the canvas as the rasterizer sees it (coverage of at
+    least 0.5 at ``size`` px): a spinner whose dots all fade to 20 % opacity draws nothing."""
     from semlayer.stages.rasterize import make_canvas, render_svg
 
-    return bool((render_svg(svg, make_canvas(view_box, 128)) > 0.05).any())
+    return bool((render_svg(svg, make_canvas(view_box, size)) >= 0.5).any())
+
+
+FRAMES = 24
+"""Frames of the animations' first cycle tried when they never rest on a drawing."""
+
+
+def _busiest_frame(
+    data: bytes, view_box: tuple[float, float, float, float], size: int
+) -> tuple[ET.Element, list[str]] | None:
+    """The document as its animations draw it at the time of their first cycle (of
+    :data:`FRAMES` evenly spaced) with the most ink; ``None`` when no frame draws any."""
+    import defusedxml.ElementTree as DET
+
+    from semlayer.io.smil import timeline_end
+    from semlayer.stages.rasterize import make_canvas, render_svg
+
+    end = timeline_end(DET.fromstring(data, forbid_dtd=False, forbid_entities=True, forbid_external=True))
+    if end <= 0:
+        return None
+    best, most = None, 0
+    canvas = make_canvas(view_box, 128)
+    for k in range(1, FRAMES + 1):
+        at = round(end * k / FRAMES, 3)
+        root, warnings = parse_svg(data, images=True, animations=at)
+        ink = int(np.count_nonzero(render_svg(to_bytes(root), canvas) >= 0.5))
+        if ink > most:
+            best, most = (root, warnings), ink
+    if best is None or not _draws_anything(to_bytes(best[0]), view_box, size):
+        return None
+    return best
 
 
 def _read_svg(data: bytes, config: RasterConfig | None = None) -> SourceIcon:
@@ -162,9 +194,14 @@ def _read_svg(data: bytes, config: RasterConfig | None = None) -> SourceIcon:
             warnings.append("SVG has no viewBox; using its width and height")
     if view_box is None:
         raise InputError("SVG has neither a viewBox nor a width and height")
-    if SETTLED in warnings and not _draws_anything(to_bytes(root), view_box):
+    size = (config or RasterConfig()).size
+    if SETTLED in warnings and not _draws_anything(to_bytes(root), view_box, size):
         # An exit animation draws the icon away: its end is empty, the document is not.
         root, warnings = parse_svg(data, images=True, animations=False)
+        if not _draws_anything(to_bytes(root), view_box, size):
+            # Neither is anything (a spinner: a dot that grows and fades, for ever): the
+            # frame of the first cycle with the most ink.
+            root, warnings = _busiest_frame(data, view_box, size) or (root, warnings)
     images = [el for el in root.iter() if local_name(el.tag) == "image"]
     if images:
         return _read_embedded_bitmap(root, images, view_box, warnings, config or RasterConfig())

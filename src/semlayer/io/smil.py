@@ -157,10 +157,79 @@ SETTLED = "SMIL animations drawn as they end (frozen end values applied)"
 STATIC = "SMIL animations end on an empty drawing (an exit animation); the document is drawn as it stands"
 
 
-def settle_animations(root: ET.Element, warnings: list[str], *, apply: bool = True) -> None:
+def frame_warning(at: float) -> str:
+    return (
+        "SMIL animations never rest on a drawing (they loop, or end empty like the document): "
+        f"the frame at {at:g} s is drawn"
+    )
+
+
+_NUM = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?")
+
+
+def _key_values(el: ET.Element) -> list[str]:
+    values = el.get("values")
+    if values is not None and values.strip():
+        items = [v.strip() for v in values.split(";")]
+        while items and not items[-1]:
+            items.pop()
+        return items
+    return [v.strip() for v in (el.get("from"), el.get("to")) if v is not None and v.strip()]
+
+
+def _value_at(el: ET.Element, fraction: float) -> str | None:
+    """The animation's value ``fraction`` (0..1) of the way through one simple duration:
+    between key values (``keyTimes``, else evenly spaced) numbers are interpolated linearly
+    (splines too: a frame to look at needs no easing), else the earlier value holds
+    (``calcMode="discrete"``, or values that do not line up)."""
+    items = _key_values(el)
+    if not items:
+        return None
+    if len(items) == 1:
+        return items[0]
+    times = None
+    if el.get("keyTimes"):
+        try:
+            times = [float(t) for t in el.get("keyTimes", "").split(";") if t.strip()]
+        except ValueError:
+            times = None
+    if times is None or len(times) != len(items):
+        times = [k / (len(items) - 1) for k in range(len(items))]
+    fraction = min(max(fraction, 0.0), 1.0)
+    k = max(i for i, t in enumerate(times) if t <= fraction) if fraction >= times[0] else 0
+    if k >= len(items) - 1:
+        return items[-1]
+    if el.get("calcMode", "linear").strip() == "discrete":
+        return items[k]
+    a, b = _NUM.findall(items[k]), _NUM.findall(items[k + 1])
+    span = times[k + 1] - times[k]
+    if len(a) != len(b) or not a or span <= 0:
+        return items[k]
+    u = (fraction - times[k]) / span
+    mixed = iter(f"{float(x) + u * (float(y) - float(x)):.6g}" for x, y in zip(a, b))
+    return _NUM.sub(lambda _m: next(mixed), items[k])
+
+
+def timeline_end(root: ET.Element) -> float:
+    """When the animations' first cycle is over: the latest begin plus one simple duration
+    (0 without timed animations; at most a minute)."""
+    timing = _Timing(root)
+    end = 0.0
+    for el in root.iter():
+        if _local(el.tag) not in ANIMATIONS:
+            continue
+        start = timing.begin(el)
+        dur = clock_seconds(el.get("dur"))
+        if start is not None and dur is not None and dur > 0:
+            end = max(end, start + dur)
+    return min(end, 60.0)
+
+
+def settle_animations(root: ET.Element, warnings: list[str], *, apply: bool = True, at: float | None = None) -> None:
     """Apply every animation's end state to its target and remove the animation elements
-    (see the module text); ``apply=False``: only remove them (the document as it stands).
-    Warns once when the document was animated."""
+    (see the module text); ``apply=False``: only remove them (the document as it stands);
+    ``at``: the state ``at`` seconds in instead of the end (for animations that never rest
+    on a drawing; see :func:`frame_warning`). Warns once when the document was animated."""
     found = [(parent, el) for parent in root.iter() for el in list(parent) if _local(el.tag) in ANIMATIONS]
     if not found:
         return
@@ -168,6 +237,12 @@ def settle_animations(root: ET.Element, warnings: list[str], *, apply: bool = Tr
         for parent, el in found:
             parent.remove(el)
         warnings.append(STATIC)
+        return
+    if at is not None:
+        _apply_frame(root, found, at)
+        for parent, el in found:
+            parent.remove(el)
+        warnings.append(frame_warning(at))
         return
     timing = _Timing(root)
     winners: dict[tuple[int, str], tuple[float, int, ET.Element, ET.Element]] = {}
@@ -206,3 +281,48 @@ def settle_animations(root: ET.Element, warnings: list[str], *, apply: bool = Tr
     warnings.append(SETTLED)
     if skipped:
         warnings.append("animations not applied: " + ", ".join(f"<{k}>" for k in sorted(skipped)))
+
+
+def _apply_frame(root: ET.Element, found: list[tuple[ET.Element, ET.Element]], at: float) -> None:
+    """Set each animated attribute to its value ``at`` seconds in: of the animations of one
+    attribute that are active or frozen then, in the order they began, each replaces the
+    value, or adds to it (an additive ``animateTransform``)."""
+    timing = _Timing(root)
+    active: dict[tuple[int, str], list[tuple[float, int, ET.Element, ET.Element, str]]] = {}
+    for order, (parent, el) in enumerate(found):
+        kind = _local(el.tag)
+        href = (el.get("{http://www.w3.org/1999/xlink}href") or el.get("href") or "").strip()
+        target = timing.ids.get(href[1:]) if href.startswith("#") else parent
+        name = el.get("attributeName", "transform" if kind == "animateTransform" else "").strip()
+        if target is None or not name or kind == "animateMotion" or not _safe(name, el):
+            continue
+        start = timing.begin(el)
+        simple = clock_seconds(el.get("dur"))
+        if start is None or at < start:
+            continue
+        total = timing.duration(el)
+        local = at - start
+        if simple is None or simple <= 0 or math.isinf(simple):
+            keys = _key_values(el)  # a <set>, or no duration: its (last) value
+            value = keys[-1] if keys else None
+        elif total is not None and local >= total:
+            if el.get("fill", "remove").strip() != "freeze":
+                continue
+            value = _value_at(el, 1.0 if total % simple == 0 else (total % simple) / simple)
+        else:
+            value = _value_at(el, (local % simple) / simple)
+        if not value:
+            continue
+        active.setdefault((id(target), name), []).append((start, order, target, el, value))
+    for (_, name), runs in active.items():
+        runs.sort(key=lambda r: r[:2])
+        target = runs[0][2]
+        result = target.get(name) if name == "transform" else None
+        for _, _, _, el, value in runs:
+            if _local(el.tag) == "animateTransform":
+                value = f"{el.get('type', 'translate').strip()}({value})"
+                if el.get("additive", "replace").strip() == "sum" and result:
+                    value = f"{result} {value}"
+            result = value
+        if result is not None:
+            _set_property(target, name, result)

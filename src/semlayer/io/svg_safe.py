@@ -36,7 +36,7 @@ def local_name(tag: str) -> str:
     return tag.rsplit("}", 1)[-1] if isinstance(tag, str) else ""
 
 
-def parse_svg(data: bytes, *, images: bool = False, animations: bool = True) -> tuple[ET.Element, list[str]]:
+def parse_svg(data: bytes, *, images: bool = False, animations: bool | float = True) -> tuple[ET.Element, list[str]]:
     """Parse and sanitize an SVG document.
 
     Returns the root element (a fresh tree, safe to hand to a renderer) and warnings.
@@ -44,7 +44,8 @@ def parse_svg(data: bytes, *, images: bool = False, animations: bool = True) -> 
     unsupported elements. ``images``: ``<image>`` elements that embed a bitmap (PNG, JPEG,
     GIF, BMP, WebP or TIFF) as a ``data:`` URI are kept (for the reader of bitmaps wrapped in
     an SVG); others are refused. ``animations``: SMIL animations drawn as they end (else
-    removed: the document drawn as it stands).
+    removed: the document drawn as it stands; a number: drawn as they are that many
+    seconds in).
     """
     import defusedxml
     import defusedxml.ElementTree as DET
@@ -69,7 +70,8 @@ def parse_svg(data: bytes, *, images: bool = False, animations: bool = True) -> 
     if problems:
         raise InputError("unsafe or unsupported SVG: " + "; ".join(sorted(set(problems))))
     inline_css(root, warnings)
-    settle_animations(root, warnings, apply=animations)
+    frame = None if isinstance(animations, bool) else float(animations)
+    settle_animations(root, warnings, apply=animations is not False, at=frame)
     expand_uses(root, warnings)
     resolve_switches(root)
     normalise_colours(root)

@@ -362,3 +362,24 @@ def test_a_wrapped_gif_reads_like_a_wrapped_png():
     )
     icon = read_icon(svg)
     assert icon.kind == "raster" and np.array_equal(icon.image >= 0.5, cov >= 0.5)
+
+
+def test_the_bitmap_readers_warnings_become_the_icons(monkeypatch):
+    import warnings
+
+    import PIL.Image
+
+    opened = PIL.Image.open
+
+    def open_with_a_warning(*args, **kwargs):
+        warnings.warn("Corrupt EXIF data.  Expecting to read 12 bytes but only got 0. ", UserWarning)
+        return opened(*args, **kwargs)
+
+    monkeypatch.setattr(PIL.Image, "open", open_with_a_warning)
+    grey = np.full((32, 32), 255, np.uint8)
+    grey[8:24, 8:24] = 0
+    with warnings.catch_warnings(record=True) as escaped:
+        warnings.simplefilter("always")
+        icon = read_icon(png_bytes(grey))
+    assert escaped == []
+    assert "bitmap reader: Corrupt EXIF data. Expecting to read 12 bytes but only got 0." in icon.warnings

@@ -6,6 +6,7 @@ from __future__ import annotations
 import io
 import math
 import re
+import warnings as warnings_module
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -385,10 +386,13 @@ def _read_bitmap(data: bytes, config: RasterConfig, *, formats: tuple[str, ...] 
     from PIL import Image, UnidentifiedImageError
 
     Image.MAX_IMAGE_PIXELS = config.max_input_pixels
+    caught: list[warnings_module.WarningMessage] = []
     try:
         # Only the formats icons come in: Pillow would otherwise open whatever the bytes
-        # are (an EPS in a "data:image/png" URI runs Ghostscript to load).
-        with Image.open(io.BytesIO(data), formats=formats) as im:
+        # are (an EPS in a "data:image/png" URI runs Ghostscript to load). Its warnings
+        # (corrupt EXIF data, ...) become the icon's, not lines on stderr.
+        with warnings_module.catch_warnings(record=True) as caught, Image.open(io.BytesIO(data), formats=formats) as im:
+            warnings_module.simplefilter("always")
             w, h = im.size
             if w * h > config.max_input_pixels:
                 raise InputError(
@@ -405,6 +409,8 @@ def _read_bitmap(data: bytes, config: RasterConfig, *, formats: tuple[str, ...] 
     except (UnidentifiedImageError, OSError, SyntaxError, ValueError) as exc:
         raise InputError(f"not a readable image ({exc})") from None
     coverage, warnings = bitmap_coverage(rgba)
+    for message in dict.fromkeys(" ".join(str(c.message).split()) for c in caught):
+        warnings.append(f"bitmap reader: {message}"[:200])
     return SourceIcon(
         kind="raster",
         view_box=(0.0, 0.0, float(w), float(h)),

@@ -286,12 +286,18 @@ def test_a_windows_icon_reads_its_largest_image(tmp_path):
     got = read_icon(buf.getvalue())
     assert got.kind == "raster" and got.view_box == (0.0, 0.0, 64.0, 64.0)
     np.testing.assert_array_equal(got.image, want)
+    assert_broken_files_are_refused(tmp_path, b"\x00\x00\x01\x00" + b"\xff" * 40, "ico")
+
+
+def assert_broken_files_are_refused(tmp_path, broken: bytes, suffix: str):
+    """A file of the format's magic and garbage, and garbage named like the format: one-line
+    errors that name the problem."""
     with pytest.raises(InputError, match="not a readable image") as info:
-        read_icon(b"\x00\x00\x01\x00" + b"\xff" * 40)
+        read_icon(broken)
     assert "\n" not in str(info.value)
-    fake = tmp_path / "x.ico"
+    fake = tmp_path / f"x.{suffix}"
     fake.write_bytes(b"\x01\x02\x03\x04" * 10)
-    with pytest.raises(InputError, match="not a valid ICO image"):
+    with pytest.raises(InputError, match=f"not a valid {suffix.upper()} image"):
         read_icon(fake)
 
 
@@ -310,13 +316,7 @@ def test_a_macos_icon_reads_its_largest_image(tmp_path):
     want = np.asarray(Image.fromarray(grey).resize(largest, Image.Resampling.NEAREST)) < 128
     ink = got.image > 0.5
     assert (ink & want).sum() / (ink | want).sum() > 0.9
-    with pytest.raises(InputError, match="not a readable image") as info:
-        read_icon(b"icns\x00\x00\x00\x40" + b"\xff" * 56)
-    assert "\n" not in str(info.value)
-    fake = tmp_path / "x.icns"
-    fake.write_bytes(b"\x01\x02\x03\x04" * 10)
-    with pytest.raises(InputError, match="not a valid ICNS image"):
-        read_icon(fake)
+    assert_broken_files_are_refused(tmp_path, b"icns\x00\x00\x00\x40" + b"\xff" * 56, "icns")
 
 
 def test_a_broken_gif_is_one_line_error():

@@ -250,3 +250,26 @@ def test_offset_of_a_quarter_circle_is_a_concentric_arc():
     assert np.abs(r - 12.0).max() < 0.02
     np.testing.assert_allclose(off.curves[0, 0], [12.0, 0.0], atol=1e-9)
     np.testing.assert_allclose(bz.tangent(off.curves[0], 0.0), [0.0, 1.0], atol=1e-9)
+
+
+@pytest.mark.parametrize("segments", [1, 7, 20_000])
+def test_samples_by_length_are_spaced_along_the_chain_whatever_its_segments(segments):
+    # A half circle of radius 50: two long arcs, or `segments` lines (20,000 tiny ones).
+    theta = np.linspace(0.0, math.pi, segments + 1)
+    pts = 50.0 * np.stack([np.cos(theta), np.sin(theta)], axis=1)
+    if segments == 1:
+        chain = bz.ellipse_arc_cubics((0.0, 0.0), (50.0, 50.0), 0.0, 0.0, math.pi)  # two cubics
+    else:
+        chain = np.stack([bz.line_cubic(a, b) for a, b in zip(pts[:-1], pts[1:])])
+    got = bz.sample_by_length(chain, 2.0)
+    length = float(np.sum(bz.arc_length(chain)))
+    assert length / 2.0 <= len(got) <= 1.1 * length / 2.0 + 2
+    np.testing.assert_allclose(got[0], chain[0, 0])
+    np.testing.assert_allclose(got[-1], chain[-1, 3])
+    gaps = np.linalg.norm(np.diff(got, axis=0), axis=1)
+    assert gaps.max() <= 1.3 * 2.0 and np.median(gaps) > 1.8
+    sagitta = 0.0 if segments == 1 else 50.0 * (1.0 - math.cos(math.pi / (2 * segments)))
+    radii = np.linalg.norm(got, axis=1)
+    assert np.all(radii <= 50.05) and np.all(radii >= 50.0 - sagitta - 0.05)  # on the chain
+    with pytest.raises(ValueError, match="spacing"):
+        bz.sample_by_length(chain, 0.0)

@@ -56,6 +56,10 @@ from semlayer.types import AmodalPart, Drawing, VectorPath
 _OPTIONS = ("compare_potrace", "fit_options", "merge_tolerance", "node_cap_perimeter")
 OPEN_SLACK = 1.5
 """Pixels beyond half the stroke width within which an open part's ink counts as drawn ..."""
+OPEN_SAMPLE_SPACING = 0.5
+"""Least arc length in pixels between the points of the reused centre lines that the part's
+ink is checked against (else a quarter of the reach: a point within the reach of the curve
+is then within it of a sample, to a 128th of the reach)."""
 OPEN_MISS_SHARE = 0.15
 """... by the reused centre lines; more of its visible ink farther away: fit fallback."""
 OPEN_MIN_LENGTH = 2.0
@@ -249,10 +253,13 @@ class ReuseVectorizer:
         if not pieces:
             return None
         # The pieces must account for the part's visible ink.
-        dense = np.concatenate([bz.evaluate(pc, np.linspace(0.0, 1.0, 33)).reshape(-1, 2) for pc in pieces])
+        # (Spaced by arc length: 33 per cubic made 3.3 million points, and a quarter of a
+        # minute of neighbour pairs, for a spiral of 100,000 tiny segments.)
+        reach = w / 2.0 + OPEN_SLACK
+        spacing = max(OPEN_SAMPLE_SPACING, reach / 4.0)
+        dense = np.concatenate([bz.sample_by_length(pc, spacing) for pc in pieces])
         ys, xs = np.nonzero(part.visible)
         if len(xs):
-            reach = w / 2.0 + OPEN_SLACK
             q, _ = _Grid(dense, reach).pairs(np.stack([xs + 0.5, ys + 0.5], axis=1), reach)
             if 1.0 - len(np.unique(q)) / len(xs) > OPEN_MISS_SHARE:
                 return None

@@ -525,6 +525,31 @@ def point_distance(curves: np.ndarray, points: np.ndarray) -> np.ndarray:
     return nearest(curves, points).distance
 
 
+def sample_by_length(chain: np.ndarray, spacing: float) -> np.ndarray:
+    """Points along a chain of cubics ``(N, 4, 2)`` about ``spacing`` apart in arc length
+    (evenly in each cubic's parameter; where the cubics are shorter, as in a polyline of
+    100,000 tiny segments, the start of one per ``spacing``), and its end: ``(M, 2)``.
+
+    >>> line = np.array([[[0., 0.], [1., 0.], [2., 0.], [3., 0.]]])
+    >>> sample_by_length(line, 1.0)[:, 0].tolist()
+    [0.0, 1.0, 2.0, 3.0]
+    """
+    c, _ = _batch(chain, "chain")
+    if not (math.isfinite(spacing) and spacing > 0):
+        raise ValueError(f"spacing must be positive, got {spacing!r}")
+    lengths = np.asarray(arc_length(c), dtype=np.float64).reshape(-1)
+    per = np.maximum(1, np.ceil(lengths / spacing).astype(np.int64))
+    idx = np.repeat(np.arange(len(c)), per)
+    t = (np.arange(len(idx)) - np.repeat(np.cumsum(per) - per, per)) / per[idx]
+    at = np.concatenate([[0.0], np.cumsum(lengths)])[idx] + t * lengths[idx]
+    # Cubics shorter than the spacing give their start only where it opens a new stretch
+    # of ``spacing``; longer ones keep all their samples.
+    bins = np.floor(at / spacing)
+    keep = np.concatenate([[True], bins[1:] != bins[:-1]]) | (per[idx] > 1)
+    points = _eval_each(c[idx[keep]], t[keep])
+    return np.concatenate([points, c[-1:, 3]])
+
+
 def _eval_each(c: np.ndarray, t: np.ndarray) -> np.ndarray:
     """``B_i(t_i)`` for cubics ``(K, 4, 2)`` and parameters ``(K,)``: ``(K, 2)``."""
     return np.einsum("kj,kjd->kd", _bernstein(t), c)

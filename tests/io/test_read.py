@@ -63,6 +63,8 @@ BAD_INPUTS = [
         "external reference",
     ),
     ("css import", svg_string("<style>@import url(x.css);</style>"), "@import"),
+    # (the readers walk the tree recursively: a RecursionError before)
+    ("deep nesting", svg_string("<g>" * 5000 + '<circle cx="5" cy="5" r="3"/>' + "</g>" * 5000), "nested more than 200 deep"),
     ("no size", b'<svg xmlns="http://www.w3.org/2000/svg"><circle r="3"/></svg>', "viewBox"),
     ("uniform png", png_bytes(np.full((64, 64), 255, np.uint8)), "uniform"),
     ("uniform black png", png_bytes(np.zeros((64, 64), np.uint8)), "uniform"),
@@ -77,6 +79,11 @@ def test_bad_input_bytes_raise_one_line_input_error(name, data, message):
     with pytest.raises(InputError, match=message) as info:
         read_icon(data)
     assert "\n" not in str(info.value)
+
+
+def test_groups_nested_150_deep_are_read():
+    icon = read_icon(svg_string("<g>" * 150 + '<circle cx="5" cy="5" r="3"/>' + "</g>" * 150))
+    assert icon.kind == "svg" and icon.svg_bytes.count(b"<g") == 151  # and svg_string's own
 
 
 def test_random_bytes_named_png_are_refused(tmp_path):

@@ -29,6 +29,9 @@ _DROP = {"script", "foreignObject", "filter", "metadata"}
 _UNSUPPORTED = {"image", "text"}
 MAX_ELEMENTS = 20_000
 """Elements a document may have once its ``<use>`` references are expanded (a use bomb)."""
+MAX_NESTING = 200
+"""Elements nested deeper than this are refused (the readers walk the tree recursively;
+icons nest a few levels, design tools' exports a dozen or so)."""
 MAX_USE_DEPTH = 16
 
 
@@ -64,6 +67,8 @@ def parse_svg(data: bytes, *, images: bool = False, animations: bool | float = T
         raise InputError(f"malformed SVG (XML error: {exc})") from None
     if local_name(root.tag) != "svg":
         raise InputError(f"not an SVG document: the root element is <{local_name(root.tag)}>")
+    if _nesting(root) > MAX_NESTING:
+        raise InputError(f"unsafe or unsupported SVG: elements nested more than {MAX_NESTING} deep")
     problems: list[str] = []
     warnings: list[str] = []
     _check(root, problems, warnings, images=images)
@@ -76,6 +81,16 @@ def parse_svg(data: bytes, *, images: bool = False, animations: bool | float = T
     resolve_switches(root)
     normalise_colours(root)
     return root, warnings
+
+
+def _nesting(root: ET.Element) -> int:
+    """How deep the tree's elements nest (the root alone: 1), found without recursion."""
+    deepest, stack = 0, [(root, 1)]
+    while stack:
+        el, depth = stack.pop()
+        deepest = max(deepest, depth)
+        stack.extend((child, depth + 1) for child in el)
+    return deepest
 
 
 _CONDITIONS = ("systemLanguage", "requiredFeatures", "requiredExtensions")

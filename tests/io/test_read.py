@@ -390,3 +390,18 @@ def test_the_bitmap_readers_warnings_become_the_icons(monkeypatch):
         icon = read_icon(png_bytes(grey))
     assert escaped == []
     assert "bitmap reader: Corrupt EXIF data. Expecting to read 12 bytes but only got 0." in icon.warnings
+
+
+def test_a_big_bitmap_is_box_reduced_before_it_is_read():
+    from semlayer.stages.rasterize import make_canvas, resample_bitmap
+
+    yy, xx = np.mgrid[0:600, 0:4100]
+    ring = np.abs(np.hypot((yy - 300) * 6.0, xx - 2050) - 1500) < 60
+    grey = np.where(ring, 0, 255).astype(np.uint8)
+    icon = read_icon(png_bytes(grey))
+    assert icon.view_box == (0.0, 0.0, 4100.0, 600.0)  # user units stay the input's pixels
+    assert icon.image.shape == (200, 1367)  # reduced by 3: at most 2,048 px long
+    canvas = make_canvas(icon.view_box, 512)
+    full = resample_bitmap(ring.astype(np.float32), canvas)
+    got = resample_bitmap(icon.image, canvas)
+    assert np.abs(got - full).mean() < 0.01 and ((got >= 0.5) != (full >= 0.5)).mean() < 0.01

@@ -382,6 +382,26 @@ def bitmap_coverage(rgba: np.ndarray) -> tuple[np.ndarray, list[str]]:
     return coverage.astype(np.float32), warnings
 
 
+REDUCE_ABOVE = 4
+"""Bitmaps longer than this many canvas sizes (2,048 px) are box-reduced by a whole factor
+to no less than half that before they are read as coverage (which the rasterizer
+box-averages to the canvas anyway): a 5,000 px PNG took 850 MB and 3.6 s, its float
+copies at full size."""
+
+
+def _rgba_at_most(im, longest: int) -> np.ndarray:
+    """The image as float RGBA in [0, 1], box-reduced by the smallest whole factor that
+    brings its long side to at most ``longest`` (averaged with premultiplied alpha, so
+    that transparent pixels lend no colour to the ink beside them)."""
+    rgba = im.convert("RGBA")
+    factor = -(-max(rgba.size) // longest)
+    if factor > 1:
+        rgba = rgba.convert("RGBa").reduce(factor).convert("RGBA")
+    out = np.asarray(rgba, dtype=np.float32)
+    out /= 255.0
+    return out
+
+
 def _read_bitmap(data: bytes, config: RasterConfig, *, formats: tuple[str, ...] = BITMAP_FORMATS) -> SourceIcon:
     from PIL import Image, UnidentifiedImageError
 
@@ -401,7 +421,7 @@ def _read_bitmap(data: bytes, config: RasterConfig, *, formats: tuple[str, ...] 
             if w < 8 or h < 8:
                 raise InputError(f"image is {w}x{h} pixels; at least 8x8 is needed")
             im.load()
-            rgba = np.asarray(im.convert("RGBA"), dtype=np.float32) / 255.0
+            rgba = _rgba_at_most(im, REDUCE_ABOVE * config.size)
     except InputError:
         raise
     except Image.DecompressionBombError:

@@ -73,7 +73,7 @@ def _one(task: tuple) -> dict:
     name, svg = task[:2]
     png = task[2] if len(task) > 2 else 0
     from semlayer.pipeline import decompose
-    from semlayer.stages.rasterize import make_canvas, render_svg
+    from semlayer.stages.rasterize import make_canvas, render_svg, svg_coverage
 
     data = svg.encode()
     # The icon as it is displayed: currentColor black, and animations as they end (the
@@ -90,7 +90,7 @@ def _one(task: tuple) -> dict:
     # The output against the icon's own drawing at 512 px (a PNG's output is in its pixel
     # units: its canvas is fitted to the same square).
     out = render_svg(icon.to_svg().encode(), make_canvas(icon.canvas.view_box, 512)) >= 0.5
-    want = render_svg(black, make_canvas(view_box, 512)) >= 0.5
+    want = svg_coverage(black, make_canvas(view_box, 512))[0] >= 0.5  # coloured icons as the reader reads them
     if out.shape != want.shape:
         return {"name": name, "error": f"output canvas {out.shape} against {want.shape}"}
     union = int((out | want).sum())

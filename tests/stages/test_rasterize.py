@@ -110,3 +110,36 @@ def test_render_follows_plain_href_as_well_as_xlink_href():
     plain = render_svg(doc("href"), canvas) >= 0.5
     xlink = render_svg(doc("xlink:href", ' xmlns:xlink="http://www.w3.org/1999/xlink"'), canvas) >= 0.5
     assert plain.sum() > 500 and np.array_equal(plain, xlink)
+
+
+@pytest.mark.parametrize("colour", ["#ffa000", "#90caf9", "#1e88e5", "#777"])
+def test_an_svg_in_one_colour_reads_as_the_same_svg_in_black(colour):
+    """Amber, light blue, blue or grey line art: its ink's core is stretched to full ink, as
+    a bitmap's is, so the strokes are as wide as in black (not refused, nor thinned)."""
+
+    def drawing(paint):
+        return rasterize(read_icon(svg_string(f'<circle cx="256" cy="256" r="100" fill="none" stroke="{paint}"/>')))
+
+    black, coloured = drawing("#000"), drawing(colour)
+    assert np.count_nonzero(black.ink != coloured.ink) <= 0.02 * np.count_nonzero(black.ink)
+    assert abs(coloured.stroke_width - black.stroke_width) < 0.3
+    assert any("read as full ink" in w for w in coloured.warnings)
+    assert not any("read as full ink" in w for w in black.warnings)
+
+
+def test_an_svg_of_paint_too_pale_to_be_ink_draws_nothing():
+    pale = svg_string('<circle cx="256" cy="256" r="100" fill="none" stroke="#f1f5f9"/>')
+    with pytest.raises(InputError, match=r"SVG draws only pale paint \(at most 4 % dark; ink must be at least 10 %\)"):
+        rasterize(read_icon(pale))
+
+
+def test_render_expands_uses_of_symbols_that_skia_cannot_draw():
+    from semlayer.stages.rasterize import render_svg
+
+    doc = (
+        '<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 24 24"><defs><symbol id="s" viewBox="0 0 12 12">'
+        '<rect x="2" y="2" width="8" height="8"/></symbol></defs><use href="#s" width="12" height="12" x="6" y="6"/></svg>'
+    ).encode()
+    ink = render_svg(doc, make_canvas((0, 0, 24, 24), 96)) >= 0.5
+    rows, cols = np.nonzero(ink)
+    assert (rows.min(), rows.max(), cols.min(), cols.max()) == (32, 63, 32, 63)  # 8 units at 4 px, from (8, 8)

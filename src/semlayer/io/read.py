@@ -372,14 +372,21 @@ def bitmap_coverage(rgba: np.ndarray) -> tuple[np.ndarray, list[str]]:
         border = 1.0 - border
         warnings.append("image has a dark background; treated as light ink on dark, inverted")
     back = float(np.median(border))
-    top = float(np.percentile(coverage, 99.9))
-    core = coverage[coverage > 0.5 * (back + top)]
-    ink = float(np.percentile(core, 90)) if core.size else top
+    ink = ink_level(coverage, back)
     if ink - back < UNIFORM_RANGE:
         raise InputError("image is uniform (no ink to decompose)")
     if ink - back < LEVELS_BELOW:
         coverage = np.clip((coverage - back) / (ink - back), 0.0, 1.0)
     return coverage.astype(np.float32), warnings
+
+
+def ink_level(coverage: np.ndarray, back: float = 0.0) -> float:
+    """The coverage of the ink's core: the 90th percentile of the pixels past halfway from
+    ``back`` to the darkest (black strokes around large dark grey fills still read as
+    black)."""
+    top = float(np.percentile(coverage, 99.9))
+    core = coverage[coverage > 0.5 * (back + top)]
+    return float(np.percentile(core, 90)) if core.size else top
 
 
 REDUCE_ABOVE = 4

@@ -8,6 +8,7 @@ import numpy as np
 
 from semlayer.config import RasterConfig
 from semlayer.errors import InputError
+from semlayer.io.read import LEVELS_BELOW, ink_level
 from semlayer.types import Canvas, Drawing, SourceIcon
 
 
@@ -26,11 +27,15 @@ def render_svg(svg_bytes: bytes, canvas: Canvas) -> np.ndarray:
 
     import skia
 
-    from semlayer.io.svg_safe import SVG_NS, XLINK_NS
+    from semlayer.io.svg_safe import SVG_NS, XLINK_NS, expand_uses, local_name
 
     ET.register_namespace("", SVG_NS)  # serialize without ns0: prefixes (skia needs plain tags)
     ET.register_namespace("xlink", XLINK_NS)
     root = ET.fromstring(svg_bytes)
+    # Skia draws nothing for a <use> of a <symbol> (Iconify's meteocons): uses are expanded
+    # as the reader expands them (documents the reader gave back have none left).
+    if any(local_name(el.tag) == "use" for el in root.iter()):
+        expand_uses(root, [])
     # Skia follows only xlink:href; SVG 2's plain href (on <use>, in Iconify's tdesign set)
     # would draw nothing.
     for el in root.iter():
@@ -54,6 +59,20 @@ def render_svg(svg_bytes: bytes, canvas: Canvas) -> np.ndarray:
     rgba = surface.makeImageSnapshot().toarray().astype(np.float32) / 255.0  # BGRA order
     lum = rgba[..., 2] * 0.2126 + rgba[..., 1] * 0.7152 + rgba[..., 0] * 0.0722
     return np.clip(1.0 - lum, 0.0, 1.0)
+
+
+def svg_coverage(svg_bytes: bytes, canvas: Canvas) -> tuple[np.ndarray, float | None]:
+    """The SVG's ink coverage on ``canvas`` (:func:`render_svg`), and the level its ink's core
+    was stretched from (else ``None``): an icon drawn in one colour (amber, light blue, grey)
+    reads as full ink, as a bitmap's does, so that its anti-aliased edges fall at the 0.5
+    level as black's do (see :data:`LIGHT_PAINT`)."""
+    coverage = render_svg(svg_bytes, canvas)
+    if not LIGHT_PAINT <= float(coverage.max()) < LEVELS_BELOW:
+        return coverage, None
+    level = ink_level(coverage)
+    if not LIGHT_PAINT <= level < LEVELS_BELOW:
+        return coverage, None
+    return np.clip(coverage / level, 0.0, 1.0), level
 
 
 def resample_bitmap(image: np.ndarray, canvas: Canvas) -> np.ndarray:
@@ -197,6 +216,10 @@ def stroke_statistics(
     return width, uniformity
 
 
+LIGHT_PAINT = 0.1
+"""An SVG whose ink's core (:func:`~semlayer.io.read.ink_level`) covers at least this much
+and less than :data:`~semlayer.io.read.LEVELS_BELOW` is drawn in colour or grey: its core
+is stretched to full ink. Paler paint (white faces' antialiasing, ``#f8fafc``) is no ink."""
 MAX_DECLARED_STROKE = 0.25
 """A stroke width the SVG declares is taken up to this share of the canvas's long side;
 beyond it, the width is measured on the drawing as for a bitmap."""
@@ -206,17 +229,24 @@ def rasterize(source: SourceIcon, *, config: RasterConfig | None = None) -> Draw
     """Render ``source`` to ink coverage, threshold it and measure the stroke width."""
     config = config or RasterConfig()
     canvas = make_canvas(source.view_box, config.size)
+    warnings = list(source.warnings)
     if source.kind == "svg":
-        coverage = render_svg(source.svg_bytes or b"", canvas)
+        coverage, level = svg_coverage(source.svg_bytes or b"", canvas)
+        if level is not None:
+            warnings.append(f"coloured or light paint ({100 * level:.0f} % dark at its core) read as full ink")
     else:
         coverage = resample_bitmap(source.image, canvas)
     ink = coverage >= 0.5
     if not ink.any():
+        if source.kind == "svg" and float(coverage.max()) >= 0.02:
+            raise InputError(
+                f"SVG draws only pale paint (at most {100 * float(coverage.max()):.0f} % dark; "
+                f"ink must be at least {100 * LIGHT_PAINT:.0f} %)"
+            )
         what = "SVG draws nothing" if source.kind == "svg" else "image has no dark ink"
         raise InputError(f"{what} (no ink after rasterizing at {canvas.width}x{canvas.height})")
     if ink.all():
         raise InputError(f"ink covers the whole {canvas.width}x{canvas.height} canvas (nothing to decompose)")
-    warnings = list(source.warnings)
     uniformity = None
     if config.stroke_width is not None:
         width = float(config.stroke_width)

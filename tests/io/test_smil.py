@@ -189,7 +189,7 @@ RING = (
 )
 
 
-@pytest.mark.parametrize("body", [PULSE, RING])
+@pytest.mark.parametrize("body", [PULSE, RING, PULSE.replace('dur="1.2s"', 'begin="-0.5s" dur="1.2s"')])
 def test_animations_that_never_rest_on_a_drawing_give_their_busiest_frame(body):
     """svg-spinners' pulses loop for ever from nothing (r 0, or scaled to 0): neither the
     end nor the document draws anything, so the frame of the first cycle with the most ink
@@ -200,7 +200,7 @@ def test_animations_that_never_rest_on_a_drawing_give_their_busiest_frame(body):
     icon = read_icon(svg)
     assert any("the frame at" in w for w in icon.warnings) and b"animate" not in icon.svg_bytes
     ink = render_svg(icon.svg_bytes, make_canvas((0, 0, 24, 24), 96)) >= 0.5
-    assert ink[48, 48] == (body is PULSE)  # a disc; the ring is hollow
+    assert ink[48, 48] == (body is not RING)  # a disc; the ring is hollow
     assert 10 < np.count_nonzero(ink[48]) < 96  # grown part of the way, not to nothing
     assert len(decompose(svg).layers) == 1
 

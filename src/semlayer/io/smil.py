@@ -221,7 +221,7 @@ def timeline_end(root: ET.Element) -> float:
         start = timing.begin(el)
         dur = clock_seconds(el.get("dur"))
         if start is not None and dur is not None and dur > 0:
-            end = max(end, start + dur)
+            end = max(end, start + dur, dur)  # (a negative begin: already running at 0)
     return min(end, 60.0)
 
 

@@ -28,6 +28,7 @@ def register_builtin() -> None:
     registry.register("segment", "faces", _lazy("semlayer.backends.baselines", "FacesSegmenter"))
     registry.register("segment", "diffusion", _lazy("semlayer.backends.diffusion", "make_segmenter"))
     registry.register("complete", "classical", _lazy("semlayer.backends.classical.complete", "ClassicalCompleter"))
+    registry.register("complete", "refined", _lazy("semlayer.backends.learned.completer", "RefinedCompleter"))
     registry.register("complete", "none", _lazy("semlayer.backends.baselines", "NoCompletion"))
     registry.register("complete", "convex", _lazy("semlayer.backends.baselines", "ConvexHullCompletion"))
     registry.register("complete", "diffusion", _lazy("semlayer.backends.diffusion", "make_completer"))

@@ -23,8 +23,8 @@ class Completer(Protocol):
 def settle(drawing: Drawing, stack: Sequence[AmodalPart], *, backend: object) -> list[AmodalPart]:
     """Let a backend that has a ``settle(drawing, stack)`` method refine its completions
     once the order is known (``stack`` bottom to top); others keep the stack as it is. A
-    refined part may only grow where the parts above it paint (the drawing stays the
-    same), and keeps its place."""
+    refined part may only change (grow or shrink) where the parts above it paint (the
+    drawing stays the same), and keeps its place."""
     refine = getattr(backend, "settle", None)
     if refine is None:
         return list(stack)
@@ -33,10 +33,8 @@ def settle(drawing: Drawing, stack: Sequence[AmodalPart], *, backend: object) ->
         raise ValueError("completion backend's settle changed the number of parts")
     covered = None
     for k in range(len(stack) - 1, -1, -1):
-        grown = out[k].amodal & ~stack[k].amodal
-        if out[k].id != stack[k].id or (stack[k].amodal & ~out[k].amodal).any() or (
-            grown.any() and (covered is None or (grown & ~covered).any())
-        ):
+        changed = out[k].amodal ^ stack[k].amodal
+        if out[k].id != stack[k].id or (changed.any() and (covered is None or (changed & ~covered).any())):
             raise ValueError(f"completion backend's settle changed part {stack[k].id} outside the parts above it")
         covered = stack[k].amodal.copy() if covered is None else covered | stack[k].amodal
     return out

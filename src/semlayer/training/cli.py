@@ -1,4 +1,7 @@
-"""``semlayer train segmentation|completion``: train the generative backends.
+"""``semlayer train segmentation|completion|refiner``: train the learned backends.
+
+``refiner`` trains the small network of the ``refined`` completion backend on CPU (torch
+only); the other two are the diffusion models of ``semlayer[diffusion]``.
 
 Defaults are the paper's settings (segmentation 40,000 steps at lr 1e-4, 512 px; completion
 50,000 steps at lr 1e-5, 256 px). Multi-GPU: run it under ``accelerate launch -m
@@ -87,7 +90,53 @@ def build_parser() -> argparse.ArgumentParser:
                 default=0.05,
                 help="share of samples with zeroed conditions (for CFG)",
             )
+    p = sub.add_parser("refiner", help="train the learned refiner of the refined completion backend (torch only)")
+    p.add_argument("--cases", nargs="+", required=True, help="case folders of the training split (semlayer data cases)")
+    p.add_argument("--input", default="svg,png", help="which inputs give examples: svg, png or svg,png (default)")
+    p.add_argument("--validation", help="case folder whose loss is printed after each epoch (the tuning split)")
+    p.add_argument("--out", required=True, help="weights file to write (.npz)")
+    p.add_argument("--epochs", type=int, default=14)
+    p.add_argument("--lr", type=float, default=2e-3)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--jobs", type=int, default=2, help="processes that build the examples")
     return parser
+
+
+def _train_refiner(args) -> int:
+    import tempfile
+
+    from semlayer.backends.diffusion._deps import require_extra
+    from semlayer.data.cases import case_folders
+    from semlayer.training.refine import build_examples, train
+
+    require_extra("semlayer train refiner", modules=("torch",))
+    kinds = [k for k in args.input.split(",") if k]
+    if not kinds or any(k not in ("svg", "png") for k in kinds):
+        raise InputError(f"--input {args.input}: use svg, png or svg,png")
+    for folder in [*args.cases, *([args.validation] if args.validation else [])]:
+        if not Path(folder).is_dir():
+            raise InputError(f"{folder}: no such folder")
+
+    def log(message: str) -> None:
+        print(f"semlayer train refiner: {message}", file=sys.stderr, flush=True)
+
+    with tempfile.TemporaryDirectory() as tmp:
+        files = []
+        for i, folder in enumerate(args.cases):
+            for kind in kinds:
+                path = Path(tmp) / f"train-{i}-{kind}.npz"
+                n = build_examples(case_folders(folder), kind, path, jobs=args.jobs)
+                log(f"{n} examples from {folder} ({kind})")
+                files.append(path)
+        validation = None
+        if args.validation:
+            validation = Path(tmp) / "validation.npz"
+            build_examples(case_folders(args.validation), kinds[0], validation, jobs=args.jobs)
+        out = Path(args.out)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        train(files, out, validation=validation, epochs=args.epochs, lr=args.lr, seed=args.seed, log=log)
+    log(f"weights in {out}")
+    return 0
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -95,6 +144,8 @@ def main(argv: list[str] | None = None) -> int:
         args = build_parser().parse_args(sys.argv[1:] if argv is None else argv)
     except SystemExit as exc:  # argparse: 2 on usage errors, 0 on --help
         return int(exc.code or 0)
+    if args.task == "refiner":
+        return _train_refiner(args)
     from semlayer.backends.diffusion._deps import REQUIRED, require_extra
 
     require_extra(f"semlayer train {args.task}", modules=REQUIRED + ("accelerate",))

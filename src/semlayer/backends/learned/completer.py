@@ -40,7 +40,8 @@ class RefinedCompleter(ClassicalCompleter):
     grow: float = 1.0
     """A cell the completion left out is added where its logit is above this ... (chosen on
     ``cache/tune``, SVG input, fully visible / partly hidden mIoU: the classical completer
-    97.98 / 79.24; grow 0: 97.05 / 81.02, 0.5: 97.84 / 80.46, 1: 98.01 / 80.12)"""
+    97.98 / 79.24; grow 0: 97.05 / 81.02, 0.5: 97.84 / 80.46, 1: 98.01 / 80.12, before
+    :attr:`keep`; with it, grow 1: 97.99 / 80.18)"""
     shrink: float = 0.0
     """... and a cell it holds is dropped where its logit is below minus this."""
     min_change: float = 1.0

@@ -170,6 +170,11 @@ def test_backend_selection_and_errors(icon_file, tmp_path, capsys):
     assert main(["decompose", str(icon_file), "-o", str(out), "--backend", "segment=nope"]) == 2
     assert "unknown segment backend 'nope'" in capsys.readouterr().err
     assert main(["decompose", str(icon_file), "-o", str(out), "--backend", "nonsense"]) == 2
+    capsys.readouterr()
+    for backend in ("classical", "refined"):
+        args = ["decompose", str(icon_file), "-o", str(out), "--backend", f"complete={backend}"]
+        assert main([*args, "--option", "complete.bogus=1"]) == 2
+        assert f"the complete backend '{backend}' has no option 'bogus'" in capsys.readouterr().err
     assert main(["backends"]) == 0
     listing = capsys.readouterr().out
     assert re.search(r"segment: .*classical", listing) and "diffusion" in listing

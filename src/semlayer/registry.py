@@ -7,6 +7,7 @@ factory that imports its module only when called, so the default install never i
 
 from __future__ import annotations
 
+import re
 from collections.abc import Callable
 from typing import Any
 
@@ -34,14 +35,21 @@ def names(stage: str) -> list[str]:
 
 
 def create(stage: str, name: str, **options: Any) -> Any:
-    """Build the backend ``name`` of ``stage``; unknown names raise :class:`InputError`."""
+    """Build the backend ``name`` of ``stage``; unknown names, and options the backend
+    does not take, raise :class:`InputError`."""
     _load_builtin()
     registry = _REGISTRIES[stage]
     if name not in registry:
         raise InputError(
             f"unknown {stage} backend {name!r}; available: {', '.join(sorted(registry))}"
         )
-    return registry[name](**options)
+    try:
+        return registry[name](**options)
+    except TypeError as exc:
+        found = re.search(r"unexpected keyword argument '([^']+)'", str(exc))
+        if found is None:
+            raise
+        raise InputError(f"the {stage} backend {name!r} has no option {found.group(1)!r}") from None
 
 
 _loaded = False

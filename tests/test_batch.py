@@ -183,3 +183,19 @@ def test_compressed_svgs_and_other_bitmaps_are_found_and_decomposed(tmp_path):
     assert set(items) == {"a.svg", "b.svg", "c.svg"}
     assert all(i["status"] == "ok" for i in items.values())
     assert items["a.svg"]["parts"] == 2 and min(i["fidelity"] for i in items.values()) > 0.95
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--option", "complete.bogus=1"], "the complete backend 'classical' has no option 'bogus'"),
+        (["--option", "vectorize.bogus=1"], "the vectorize backend 'reuse' has no option 'bogus'"),
+        (["--backend", "complete=nonesuch"], "unknown complete backend 'nonesuch'"),
+    ],
+)
+def test_a_bad_backend_or_option_is_reported_once_before_any_output(library, tmp_path, capsys, args, message):
+    out = tmp_path / "out"
+    assert main(["batch", str(library), "-r", "-o", str(out), *args]) == 2
+    err = capsys.readouterr().err
+    assert err.count(message) == 1 and "Traceback" not in err
+    assert not out.exists()

@@ -167,3 +167,11 @@ def test_bench_runs_registered_fake_backends_through_the_pipeline(tmp_path, fake
         # false negative at best, and the order has no matched pair.
         assert pair["n_pred"] == 1 and pair["pq_fn"] >= 1 and pair["order_acc"] is None
         assert set(single["timings"]) >= {"segment", "complete", "vectorize", "total"}
+
+
+def test_bench_refuses_an_unknown_option_before_running(tmp_path, capsys):
+    dev = Path(__file__).resolve().parents[1] / "benchmarks" / "dev"
+    out = tmp_path / "o"
+    assert bench.main([str(dev), "--out", str(out), "-q", "--option", "complete.bogus=1"]) == 2
+    assert "the complete backend 'classical' has no option 'bogus'" in capsys.readouterr().err
+    assert not out.exists()

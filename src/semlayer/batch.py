@@ -225,6 +225,11 @@ def run_batch(
 
     if jobs < 0:
         raise InputError("--jobs must be 0 (one per core) or more")
+    # An unknown backend, or an option its backend does not take, is reported once,
+    # before any output is made.
+    from semlayer.pipeline import check_backends
+
+    check_backends(config)
     tasks = collect(inputs, recursive=recursive, exclude=outputs.folder)
     check_outputs(tasks, outputs)
     Path(outputs.folder).mkdir(parents=True, exist_ok=True)

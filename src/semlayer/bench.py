@@ -399,6 +399,11 @@ def run_bench(
             raise ValueError(f"--limit must be at least 1, got {limit}")
         folders = folders[:limit]
     _check_cases(folders, sorted({r.input for r in runs}))
+    # A run whose backend or option does not exist would only fill the table with failures.
+    from semlayer.pipeline import check_backends
+
+    for run in runs:
+        check_backends(run.config)
     out = Path(out)
     jobs = max(1, jobs or os.cpu_count() or 1)
     pred_dirs = [out / "predictions" / run.slug for run in runs]

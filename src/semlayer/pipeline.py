@@ -30,6 +30,22 @@ def _timed(timings: dict[str, float], stage: str) -> Iterator[None]:
         timings[stage] = timings.get(stage, 0.0) + time.perf_counter() - start
 
 
+def backend_specs(config: PipelineConfig) -> list[tuple[str, str, dict]]:
+    """``(stage, backend name, options)`` of the segment, complete and vectorize backends."""
+    return [
+        ("segment", config.segment.backend, dict(config.segment.options)),
+        ("complete", config.complete.backend, dict(config.complete.options)),
+        ("vectorize", config.vectorize.backend, {"tolerance": config.vectorize.tolerance, **config.vectorize.options}),
+    ]
+
+
+def check_backends(config: PipelineConfig) -> None:
+    """Raise :class:`semlayer.errors.InputError` for an unknown backend or option of
+    ``config`` without building the backends (see :func:`semlayer.registry.check`)."""
+    for stage, name, options in backend_specs(config):
+        registry.check(stage, name, **options)
+
+
 def decompose(source: str | Path | bytes, *, config: PipelineConfig | None = None) -> LayeredIcon:
     """Turn a flattened monochrome line-art icon into ordered, completed, vectorized layers.
 
@@ -43,14 +59,7 @@ def decompose(source: str | Path | bytes, *, config: PipelineConfig | None = Non
     """
     config = config or PipelineConfig()
     timings: dict[str, float] = {}
-    segmenter = registry.create("segment", config.segment.backend, **config.segment.options)
-    completer = registry.create("complete", config.complete.backend, **config.complete.options)
-    vectorizer = registry.create(
-        "vectorize",
-        config.vectorize.backend,
-        tolerance=config.vectorize.tolerance,
-        **config.vectorize.options,
-    )
+    segmenter, completer, vectorizer = (registry.create(*spec[:2], **spec[2]) for spec in backend_specs(config))
 
     # 1. Read and rasterize to a binary silhouette (512 px on the long side).
     with _timed(timings, "rasterize"):

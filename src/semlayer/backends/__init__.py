@@ -8,18 +8,24 @@ completion backends of the ``semlayer[diffusion]`` extra, imported only when sel
 
 from __future__ import annotations
 
+import importlib
 from typing import Any
 
 from semlayer import registry
 
 
 def _lazy(module: str, attr: str):
-    def factory(**options: Any):
-        import importlib
+    """A factory that imports ``module`` only when called; its ``target`` attribute returns
+    what it builds, for :func:`semlayer.registry.check`."""
 
-        return getattr(importlib.import_module(module), attr)(**options)
+    def target():
+        return getattr(importlib.import_module(module), attr)
+
+    def factory(**options: Any):
+        return target()(**options)
 
     factory.__qualname__ = f"{module}.{attr}"
+    factory.target = target  # type: ignore[attr-defined]
     return factory
 
 

@@ -83,6 +83,9 @@ class ReuseVectorizer:
     segment), ``node_cap_perimeter`` (pixel edges; default every part; 0 turns the node cap off).
     """
 
+    OPTIONS = _OPTIONS
+    """The keyword options it takes besides ``tolerance`` (:func:`semlayer.registry.check`)."""
+
     def __init__(self, tolerance: float = DEFAULT_TOLERANCE, **options: Any) -> None:
         unknown = sorted(set(options) - set(_OPTIONS))
         if unknown:

@@ -213,6 +213,9 @@ class FitVectorizer:
     :data:`MERGE_TOLERANCE`; 0 keeps the fit's segments).
     """
 
+    OPTIONS = _OPTIONS
+    """The keyword options it takes besides ``tolerance`` (:func:`semlayer.registry.check`)."""
+
     def __init__(self, tolerance: float = DEFAULT_TOLERANCE, **options: Any) -> None:
         unknown = sorted(set(options) - set(_OPTIONS))
         if unknown:
@@ -1011,6 +1014,9 @@ class PotraceVectorizer:
     shape is empty (too thin to have an inside) fall back to :class:`FitVectorizer`'s
     centre lines.
     """
+
+    OPTIONS: tuple[str, ...] = ()
+    """It takes no keyword options besides ``tolerance``."""
 
     def __init__(self, tolerance: float = DEFAULT_TOLERANCE, **options: Any) -> None:
         if options:

@@ -20,6 +20,7 @@ from semlayer.data.normalize import ReferenceIcon, ReferencePart
 from semlayer.data.palette import PALETTE
 from semlayer.data.segmentation import DEFAULT_CAPTION, build_segmentation
 from semlayer.data.sources import SetInfo
+from semlayer.errors import InputError
 
 
 def ref_icon(name: str, *ds: str) -> ReferenceIcon:
@@ -181,3 +182,17 @@ def test_fetch_runs_npm_pack_and_unpacks(tmp_path):
         fetch_sets(["openmoji"], cache, npm=str(npm))
     with pytest.raises(ValueError, match="development set"):  # evaluation fetches reserved sets only
         fetch_sets(["toyset"], cache, npm=str(npm), evaluation=True)
+
+
+@pytest.mark.skipif(sys.platform == "win32", reason="shell script stands in for npm")
+def test_fetch_names_a_set_npm_does_not_have(tmp_path, capsys):
+    npm = tmp_path / "npm"
+    npm.write_text("#!/bin/sh\necho 'npm error code E404' >&2\necho 'npm error 404 Not Found' >&2\nexit 1\n")
+    npm.chmod(npm.stat().st_mode | stat.S_IEXEC)
+    with pytest.raises(InputError, match="no icon set 'nonesuch' on npm: @iconify-json/nonesuch does not exist"):
+        fetch_sets(["nonesuch"], tmp_path / "cache", npm=str(npm))
+    offline = tmp_path / "npm-offline"
+    offline.write_text("#!/bin/sh\necho 'npm error code ENOTFOUND' >&2\necho 'npm error network' >&2\nexit 1\n")
+    offline.chmod(offline.stat().st_mode | stat.S_IEXEC)
+    with pytest.raises(RuntimeError, match=r"failed: npm error code ENOTFOUND \| npm error network$"):
+        fetch_sets(["twemoji"], tmp_path / "cache", npm=str(offline))

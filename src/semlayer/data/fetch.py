@@ -18,6 +18,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from semlayer.data.sources import check_not_reserved
+from semlayer.errors import InputError
 
 
 def fetch_sets(
@@ -27,8 +28,8 @@ def fetch_sets(
 
     Returns set -> path of its ``icons.json``. A set already unpacked is kept unless
     ``force``. Raises ``ValueError`` for reserved sets (with ``evaluation``: for the others;
-    keep the two in different caches) or a missing npm, ``RuntimeError``
-    when npm fails.
+    keep the two in different caches) or a missing npm, :class:`InputError` for a set or
+    version npm does not have, ``RuntimeError`` when npm fails otherwise (no network, say).
     """
     cache = Path(cache)
     cache.mkdir(parents=True, exist_ok=True)
@@ -50,7 +51,10 @@ def fetch_sets(
             capture_output=True, text=True, check=False,
         )
         if proc.returncode != 0:
-            raise RuntimeError(f"npm pack {package} failed: {proc.stderr.strip()[-400:]}")
+            if any(code in proc.stderr for code in ("E404", "npm error 404", "ETARGET")):
+                raise InputError(f"no icon set {spec!r} on npm: {package} does not exist (set names are Iconify prefixes, such as twemoji)")
+            lines = [line.strip() for line in proc.stderr.splitlines() if line.strip()]
+            raise RuntimeError(f"npm pack {package} failed: {' | '.join(lines)[-400:]}")
         try:
             filename = json.loads(proc.stdout)[0]["filename"]
         except (ValueError, LookupError, TypeError):

@@ -153,6 +153,46 @@ def test_missing_input_and_missing_output_folder(tmp_path, capsys):
     assert "does not exist" in capsys.readouterr().err
 
 
+@pytest.mark.parametrize(
+    "extra, message",
+    [
+        (["--preview", "FOLDER"], "it is a folder"),
+        (["--json", "FOLDER"], "it is a folder"),
+        (["--preview", "prev.jpg"], "--preview writes a PNG; name it .png"),
+    ],
+)
+def test_unwritable_outputs_are_refused_before_the_work(icon_file, tmp_path, capsys, extra, message):
+    (tmp_path / "FOLDER").mkdir()
+    extra = [str(tmp_path / a) if a in ("FOLDER", "prev.jpg") else a for a in extra]
+    assert main(["decompose", str(icon_file), "-o", str(tmp_path / "o.svg"), *extra]) == 2
+    assert message in capsys.readouterr().err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["FOLDER", "icon.svg"]
+
+
+def test_an_output_named_as_a_bitmap_is_refused(icon_file, tmp_path, capsys):
+    assert main(["decompose", str(icon_file), "-o", str(tmp_path / "o.png")]) == 2
+    assert "the output is an SVG; name it .svg or .svgz" in capsys.readouterr().err
+    assert not (tmp_path / "o.png").exists()
+
+
+def test_an_output_that_fails_to_write_leaves_no_other_output(icon_file, tmp_path, capsys, monkeypatch):
+    import tempfile
+
+    real = tempfile.mkstemp
+
+    def full_disk(*args, **kwargs):
+        if kwargs.get("prefix", "").startswith(".o.json"):
+            raise OSError(28, "No space left on device")
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(tempfile, "mkstemp", full_disk)
+    args = ["decompose", str(icon_file), "-o", str(tmp_path / "o.svg"), "--json", str(tmp_path / "o.json")]
+    assert main([*args, "--preview", str(tmp_path / "o.png")]) == 2
+    err = capsys.readouterr().err
+    assert "o.json: No space left on device" in err and "Traceback" not in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["icon.svg"]
+
+
 def test_solid_glyph_gives_output_with_a_warning(tmp_path, capsys):
     src = tmp_path / "glyph.svg"
     src.write_bytes(

@@ -26,7 +26,8 @@ from pathlib import Path
 from semlayer.config import PipelineConfig
 from semlayer.errors import InputError, SemlayerError
 
-SUFFIXES = (".svg", ".svgz", ".png", ".jpg", ".jpeg", ".gif", ".bmp", ".webp", ".tif", ".tiff", ".ico", ".icns")
+BITMAP_SUFFIXES = (".png", ".jpg", ".jpeg", ".gif", ".bmp", ".webp", ".tif", ".tiff", ".ico", ".icns")
+SUFFIXES = (".svg", ".svgz") + BITMAP_SUFFIXES
 SUMMARY = "summary.json"
 LOW_FIDELITY = 0.9
 """Icons whose output reproduces less than this share of the input's ink are listed apart."""
@@ -127,7 +128,7 @@ def fidelity(icon) -> float:
 def run_one(task: Task, outputs: Outputs, config: PipelineConfig) -> dict:
     """Decompose one icon and write its outputs (each atomically, all computed first).
     Never raises for a bad icon: the result's ``status`` says what happened."""
-    from semlayer.io.atomic import write_atomic
+    from semlayer.io.atomic import write_all_atomic
     from semlayer.pipeline import decompose
 
     result: dict = {"input": task.source, "output": f"{task.name}.svg"}
@@ -145,8 +146,7 @@ def run_one(task: Task, outputs: Outputs, config: PipelineConfig) -> dict:
         score = fidelity(icon)
         paths = output_paths(task, outputs)
         paths[0].parent.mkdir(parents=True, exist_ok=True)
-        for path, data in zip(paths, files):
-            write_atomic(path, data)
+        write_all_atomic(list(zip(paths, files)))
     except (InputError, SemlayerError) as exc:
         result.update(status="bad input", message=str(exc))
         return result

@@ -106,7 +106,8 @@ def _same_file(a: str, b: str) -> bool:
 
 
 def _decompose(args: argparse.Namespace) -> int:
-    from semlayer.io.atomic import write_atomic
+    from semlayer.batch import BITMAP_SUFFIXES
+    from semlayer.io.atomic import write_all_atomic
     from semlayer.pipeline import decompose
 
     for out in (args.output, args.json, args.preview):
@@ -120,6 +121,12 @@ def _decompose(args: argparse.Namespace) -> int:
             parent = Path(out).parent
             if not parent.is_dir():
                 raise InputError(f"cannot write {out}: folder {parent} does not exist")
+            if Path(out).is_dir():
+                raise InputError(f"cannot write {out}: it is a folder")
+    if args.output != "-" and Path(args.output).suffix.lower() in BITMAP_SUFFIXES:
+        raise InputError(f"{args.output}: the output is an SVG; name it .svg or .svgz (--preview writes a PNG sheet)")
+    if args.preview and Path(args.preview).suffix.lower() not in ("", ".png"):
+        raise InputError(f"{args.preview}: --preview writes a PNG; name it .png")
     cfg = _config_from_args(args)
     icon = decompose(args.input, config=cfg)
     svg = icon.to_svg()
@@ -129,20 +136,22 @@ def _decompose(args: argparse.Namespace) -> int:
         from semlayer.preview import preview_png
 
         preview = preview_png(icon)
-    # Every output is computed before any is written; each write is atomic.
+    # Every output is computed before any is written, and they are written all or none.
+    files: list[tuple[str, bytes | str]] = []
+    if args.output.lower().endswith(".svgz"):
+        import gzip
+
+        files.append((args.output, gzip.compress(svg.encode("utf-8"), mtime=0)))
+    elif args.output != "-":
+        files.append((args.output, svg))
+    if report is not None:
+        files.append((args.json, report))
+    if preview is not None:
+        files.append((args.preview, preview))
+    write_all_atomic(files)
     if args.output == "-":
         sys.stdout.write(svg)
         sys.stdout.flush()
-    elif args.output.lower().endswith(".svgz"):
-        import gzip
-
-        write_atomic(args.output, gzip.compress(svg.encode("utf-8"), mtime=0))
-    else:
-        write_atomic(args.output, svg)
-    if report is not None:
-        write_atomic(args.json, report)
-    if preview is not None:
-        write_atomic(args.preview, preview)
     if not args.quiet:
         for w in icon.warnings:
             print(f"semlayer: warning: {w}", file=sys.stderr)

@@ -1,0 +1,44 @@
+"""Atomic output: several files are written all or none, and a file that cannot be written
+is bad input naming it."""
+
+import os
+import tempfile
+
+import pytest
+
+from semlayer.errors import InputError
+from semlayer.io.atomic import write_all_atomic, write_atomic
+
+
+def test_write_atomic_replaces_the_whole_file_with_the_usual_mode(tmp_path):
+    target = tmp_path / "a.svg"
+    target.write_text("old")
+    write_atomic(target, "new")
+    assert target.read_text() == "new"
+    umask = os.umask(0)
+    os.umask(umask)
+    assert target.stat().st_mode & 0o777 == 0o666 & ~umask
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.svg"]
+
+
+def test_all_files_or_none(tmp_path, monkeypatch):
+    real = tempfile.mkstemp
+
+    def failing(*args, **kwargs):
+        if kwargs.get("prefix", "").startswith(".b.json"):
+            raise OSError(28, "No space left on device")
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(tempfile, "mkstemp", failing)
+    (tmp_path / "a.svg").write_text("old")
+    with pytest.raises(InputError, match=r"cannot write .*b\.json: No space left on device"):
+        write_all_atomic([(tmp_path / "a.svg", "new"), (tmp_path / "b.json", b"{}"), (tmp_path / "c.png", b"x")])
+    assert (tmp_path / "a.svg").read_text() == "old"  # the first file was not replaced
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.svg"]  # no temporary file left
+
+
+def test_a_folder_in_the_way_is_bad_input(tmp_path):
+    (tmp_path / "out.svg").mkdir()
+    with pytest.raises(InputError, match="cannot write .*out.svg: it is a folder"):
+        write_all_atomic([(tmp_path / "x.json", "{}"), (tmp_path / "out.svg", "<svg/>")])
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out.svg"]

@@ -301,7 +301,7 @@ def assert_broken_files_are_refused(tmp_path, broken: bytes, suffix: str):
     errors that name the problem."""
     with pytest.raises(InputError, match="not a readable image") as info:
         read_icon(broken)
-    assert "\n" not in str(info.value)
+    assert "\n" not in str(info.value) and " at 0x" not in str(info.value)  # no object reprs
     fake = tmp_path / f"x.{suffix}"
     fake.write_bytes(b"\x01\x02\x03\x04" * 10)
     with pytest.raises(InputError, match=f"not a valid {suffix.upper()} image"):
@@ -324,6 +324,12 @@ def test_a_macos_icon_reads_its_largest_image(tmp_path):
     ink = got.image > 0.5
     assert (ink & want).sum() / (ink | want).sum() > 0.9
     assert_broken_files_are_refused(tmp_path, b"icns\x00\x00\x00\x40" + b"\xff" * 56, "icns")
+
+
+def test_bytes_no_reader_recognises_name_the_formats_read():
+    with pytest.raises(InputError, match=r"not a readable image \(not PNG, JPEG, .* or ICNS data") as info:
+        read_icon(b"\x89PNG\r\n\x1a\n")
+    assert " at 0x" not in str(info.value)
 
 
 def test_a_broken_gif_is_one_line_error():

@@ -409,6 +409,11 @@ def _rgba_at_most(im, longest: int) -> np.ndarray:
     return out
 
 
+def _format_names(formats: tuple[str, ...]) -> str:
+    names = list(formats)
+    return names[0] if len(names) == 1 else ", ".join(names[:-1]) + " or " + names[-1]
+
+
 def _read_bitmap(data: bytes, config: RasterConfig, *, formats: tuple[str, ...] = BITMAP_FORMATS) -> SourceIcon:
     from PIL import Image, UnidentifiedImageError
 
@@ -433,7 +438,9 @@ def _read_bitmap(data: bytes, config: RasterConfig, *, formats: tuple[str, ...] 
         raise
     except Image.DecompressionBombError:
         raise InputError(f"image is too large (over {config.max_input_pixels:,} pixels)") from None
-    except (UnidentifiedImageError, OSError, SyntaxError, ValueError) as exc:
+    except UnidentifiedImageError:
+        raise InputError(f"not a readable image (not {_format_names(formats)} data, or cut short before its header ends)") from None
+    except (OSError, SyntaxError, ValueError) as exc:
         raise InputError(f"not a readable image ({exc})") from None
     coverage, warnings = bitmap_coverage(rgba)
     for message in dict.fromkeys(" ".join(str(c.message).split()) for c in caught):

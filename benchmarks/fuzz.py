@@ -16,6 +16,7 @@ anything else or ran out of time is written there. Exits 1 if any did.
 from __future__ import annotations
 
 import argparse
+import collections
 import io
 import random
 import re
@@ -141,6 +142,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--timeout", type=float, default=60.0, help="seconds one input may take")
     ap.add_argument("--keep", type=Path, default=None, help="folder for the inputs that failed")
+    ap.add_argument("--messages", action="store_true", help="also print each kind of refusal message and its count")
     args = ap.parse_args(argv)
 
     from semlayer import decompose
@@ -157,7 +159,8 @@ def main(argv: list[str] | None = None) -> int:
         raise _OutOfTime()
 
     previous = signal.signal(signal.SIGALRM, out_of_time)
-    tally = {"decomposed": 0, "refused": 0, "failed": 0, "out of time": 0}
+    tally = {"decomposed": 0, "refused": 0, "unclear message": 0, "failed": 0, "out of time": 0}
+    messages: collections.Counter[str] = collections.Counter()
     try:
         for run in range(args.runs):
             if run % 2 == 0:
@@ -172,8 +175,14 @@ def main(argv: list[str] | None = None) -> int:
             try:
                 decompose(data).to_svg()
                 tally["decomposed"] += 1
-            except InputError:
-                tally["refused"] += 1
+            except InputError as exc:
+                message = str(exc)
+                if _unclear(message):
+                    outcome = "unclear message"
+                    print(f"unclear message: {message!r}")
+                else:
+                    tally["refused"] += 1
+                    messages[re.sub(r"\d+(\.\d+)?", "N", message)] += 1
             except _OutOfTime:
                 outcome = "out of time"
             except Exception:  # noqa: BLE001 - that is what is counted
@@ -190,7 +199,16 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         signal.signal(signal.SIGALRM, previous)
     print(f"{args.runs} inputs: " + ", ".join(f"{v} {k}" for k, v in tally.items()))
-    return 1 if tally["failed"] or tally["out of time"] else 0
+    if args.messages:
+        for message, count in messages.most_common():
+            print(f"{count:5d}  {message}")
+    return 1 if tally["failed"] or tally["out of time"] or tally["unclear message"] else 0
+
+
+def _unclear(message: str) -> bool:
+    """A refusal message that is not one plain line: empty, several lines, or holding a
+    Python object's repr (``<_io.BytesIO object at 0x...>``)."""
+    return not message.strip() or "\n" in message or bool(re.search(r"object at 0x[0-9a-f]+", message))
 
 
 if __name__ == "__main__":

@@ -11,7 +11,17 @@ ROOT = Path(__file__).resolve().parent.parent
 def test_a_short_fuzz_run_finds_nothing(capsys):
     assert load_benchmark("fuzz").main(["--runs", "8", "--seed", "3", "--timeout", "60"]) == 0
     out = capsys.readouterr().out
-    assert "8 inputs:" in out and "0 failed, 0 out of time" in out
+    assert "8 inputs:" in out and "0 unclear message, 0 failed, 0 out of time" in out
+
+
+def test_refusal_messages_must_be_one_plain_line(capsys):
+    fuzz = load_benchmark("fuzz")
+    assert not fuzz._unclear("SVG draws nothing (no ink after rasterizing at 128x128)")
+    assert fuzz._unclear("")
+    assert fuzz._unclear("npm failed:\nlog")
+    assert fuzz._unclear("not a readable image (cannot identify image file <_io.BytesIO object at 0x7f5172ae1580>)")
+    assert fuzz.main(["--runs", "4", "--seed", "5", "--messages"]) == 0
+    assert "refused" in capsys.readouterr().out
 
 
 def test_mutations_change_the_document():

@@ -174,4 +174,6 @@ def test_bench_refuses_an_unknown_option_before_running(tmp_path, capsys):
     out = tmp_path / "o"
     assert bench.main([str(dev), "--out", str(out), "-q", "--option", "complete.bogus=1"]) == 2
     assert "the complete backend 'classical' has no option 'bogus'" in capsys.readouterr().err
+    assert bench.main([str(dev), "--out", str(out), "-q", "--jobs", "-1"]) == 2
+    assert "--jobs: must be 0 (one per core) or more" in capsys.readouterr().err
     assert not out.exists()

@@ -36,6 +36,7 @@ from pathlib import Path
 
 import numpy as np
 
+from semlayer import argtypes
 from semlayer.config import STAGES, PipelineConfig, with_overrides
 
 SIZE = 512
@@ -350,7 +351,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--backend", action="append", default=[], metavar="STAGE=NAME", help="backend of a stage; repeatable")
     p.add_argument("--option", action="append", default=[], metavar="STAGE.KEY=VALUE", help="backend option; repeatable")
     p.add_argument("--order", choices=("weighted", "paper"), default=None, help="ILP objective of the layer order")
-    p.add_argument("--jobs", type=int, default=None, help="worker processes (default: all cores)")
+    p.add_argument("--jobs", type=argtypes.jobs, default=None, help="worker processes (default and 0: one per core)")
     p.add_argument("--limit", type=int, default=None, help="only the first N cases (sorted by name)")
     p.add_argument("--oracle-stroke-width", action="store_true", help="give the pipeline the true stroke width from meta.json")
     p.add_argument("--gallery", type=int, default=16, metavar="N", help="worst cases in the gallery (default 16; 0 = none)")
@@ -398,6 +399,8 @@ def run_bench(
         if limit < 1:
             raise ValueError(f"--limit must be at least 1, got {limit}")
         folders = folders[:limit]
+    if jobs is not None and jobs < 0:
+        raise ValueError(f"--jobs must be 0 (one per core) or more, got {jobs}")
     _check_cases(folders, sorted({r.input for r in runs}))
     # A run whose backend or option does not exist would only fill the table with failures.
     from semlayer.pipeline import check_backends

@@ -14,6 +14,7 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
+from semlayer import argtypes
 from semlayer.config import STAGES
 from semlayer.errors import InputError, SemlayerError
 
@@ -46,7 +47,7 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--json", action="store_true", help="also write <name>.json reports")
     b.add_argument("--preview", action="store_true", help="also write <name>.png preview sheets")
     b.add_argument("-r", "--recursive", action="store_true", help="look into subfolders of folder inputs")
-    b.add_argument("-j", "--jobs", type=int, default=1, metavar="N", help="processes (0: one per core; default 1)")
+    b.add_argument("-j", "--jobs", type=argtypes.jobs, default=1, metavar="N", help="processes (0: one per core; default 1)")
     b.add_argument("--skip-existing", action="store_true", help="leave out icons whose outputs exist (resume a run)")
     _add_config_args(b)
     sub.add_parser("backends", help="list the registered backends of every stage")

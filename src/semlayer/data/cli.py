@@ -24,6 +24,7 @@ import sys
 import time
 from pathlib import Path
 
+from semlayer import argtypes
 from semlayer.data.sources import DEVELOPMENT_SETS
 
 DEFAULT_SOURCE = "cache/icons"
@@ -57,7 +58,7 @@ def _quotas(text: str) -> dict[str, int]:
 def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--source", default=DEFAULT_SOURCE, help=f"icon sets: cache folder, icons.json or SVG folder (default {DEFAULT_SOURCE})")
     p.add_argument("--norm-cache", default=DEFAULT_NORM_CACHE, help=f"cache of normalised icons (default {DEFAULT_NORM_CACHE}; '' disables)")
-    p.add_argument("--jobs", type=int, default=None, help="worker processes (default: all cores)")
+    p.add_argument("--jobs", type=argtypes.jobs, default=None, help="worker processes (default and 0: one per core)")
 
 
 def build_parser() -> argparse.ArgumentParser:

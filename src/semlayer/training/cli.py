@@ -12,9 +12,11 @@ Arguments are parsed before torch is imported, so ``--help`` works without the e
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
+from semlayer import argtypes
 from semlayer.errors import InputError
 
 TASKS = {
@@ -98,7 +100,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--epochs", type=int, default=14)
     p.add_argument("--lr", type=float, default=2e-3)
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--jobs", type=int, default=2, help="processes that build the examples")
+    p.add_argument("--jobs", type=argtypes.jobs, default=2, help="processes that build the examples (0: one per core)")
     return parser
 
 
@@ -125,13 +127,13 @@ def _train_refiner(args) -> int:
         for i, folder in enumerate(args.cases):
             for kind in kinds:
                 path = Path(tmp) / f"train-{i}-{kind}.npz"
-                n = build_examples(case_folders(folder), kind, path, jobs=args.jobs)
+                n = build_examples(case_folders(folder), kind, path, jobs=args.jobs or os.cpu_count() or 1)
                 log(f"{n} examples from {folder} ({kind})")
                 files.append(path)
         validation = None
         if args.validation:
             validation = Path(tmp) / "validation.npz"
-            build_examples(case_folders(args.validation), kinds[0], validation, jobs=args.jobs)
+            build_examples(case_folders(args.validation), kinds[0], validation, jobs=args.jobs or os.cpu_count() or 1)
         out = Path(args.out)
         out.parent.mkdir(parents=True, exist_ok=True)
         train(files, out, validation=validation, epochs=args.epochs, lr=args.lr, seed=args.seed, log=log)

@@ -177,3 +177,6 @@ def test_bench_refuses_an_unknown_option_before_running(tmp_path, capsys):
     assert bench.main([str(dev), "--out", str(out), "-q", "--jobs", "-1"]) == 2
     assert "--jobs: must be 0 (one per core) or more" in capsys.readouterr().err
     assert not out.exists()
+    out.write_text("a file")
+    assert bench.main([str(dev), "--out", str(out / "sub"), "-q", "--limit", "1"]) == 2
+    assert f"{out} is a file" in capsys.readouterr().err

@@ -25,6 +25,7 @@ from pathlib import Path
 
 from semlayer.config import PipelineConfig
 from semlayer.errors import InputError, SemlayerError
+from semlayer.io.atomic import make_folder
 
 BITMAP_SUFFIXES = (".png", ".jpg", ".jpeg", ".gif", ".bmp", ".webp", ".tif", ".tiff", ".ico", ".icns")
 SUFFIXES = (".svg", ".svgz") + BITMAP_SUFFIXES
@@ -145,7 +146,7 @@ def run_one(task: Task, outputs: Outputs, config: PipelineConfig) -> dict:
             files.append(preview_png(icon))
         score = fidelity(icon)
         paths = output_paths(task, outputs)
-        paths[0].parent.mkdir(parents=True, exist_ok=True)
+        make_folder(paths[0].parent)
         write_all_atomic(list(zip(paths, files)))
     except (InputError, SemlayerError) as exc:
         result.update(status="bad input", message=str(exc))
@@ -232,7 +233,7 @@ def run_batch(
     check_backends(config)
     tasks = collect(inputs, recursive=recursive, exclude=outputs.folder)
     check_outputs(tasks, outputs)
-    Path(outputs.folder).mkdir(parents=True, exist_ok=True)
+    make_folder(outputs.folder)
     earlier: list[dict] = []
     if skip_existing:
         todo = [t for t in tasks if not all(p.exists() for p in output_paths(t, outputs))]

@@ -38,6 +38,7 @@ import numpy as np
 
 from semlayer import argtypes
 from semlayer.config import STAGES, PipelineConfig, with_overrides
+from semlayer.io.atomic import make_folder
 
 SIZE = 512
 METRICS = ("seg_miou", "seg_pq", "full_miou", "occ_miou", "occ_cd", "order_acc", "fidelity")
@@ -296,7 +297,7 @@ def write_gallery(rows: list[dict], pred_dir: Path, out_dir: Path, *, count: int
     from semlayer.metrics import visible_from_amodal
 
     ranked = sorted(rows, key=lambda r: (r["ok"], r["seg_miou"] if r["seg_miou"] is not None else 1.0))[:count]
-    out_dir.mkdir(parents=True, exist_ok=True)
+    make_folder(out_dir)
     for old in out_dir.glob("worst-*.png"):
         old.unlink()
     tile, label_h = 256, 18
@@ -411,7 +412,7 @@ def run_bench(
     jobs = max(1, jobs or os.cpu_count() or 1)
     pred_dirs = [out / "predictions" / run.slug for run in runs]
     for d in pred_dirs:
-        d.mkdir(parents=True, exist_ok=True)
+        make_folder(d)
     # Case-major order: a worker gets every run of one case (its ground truth is cached).
     tasks = [
         (ri, run, str(folder), str(pred_dirs[ri]), oracle_stroke_width)
@@ -462,7 +463,7 @@ def run_bench(
             "summary": _summary(run_rows),
             "cases": [{k: v for k, v in r.items() if k != "_folder"} for r in run_rows],
         })
-    out.mkdir(parents=True, exist_ok=True)
+    make_folder(out)
     write_atomic(out / "results.json", json.dumps(results, indent=1) + "\n")
     write_atomic(out / "results.md", markdown(results))
     if gallery > 0 and runs:

@@ -42,3 +42,15 @@ def test_a_folder_in_the_way_is_bad_input(tmp_path):
     with pytest.raises(InputError, match="cannot write .*out.svg: it is a folder"):
         write_all_atomic([(tmp_path / "x.json", "{}"), (tmp_path / "out.svg", "<svg/>")])
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out.svg"]
+
+
+def test_make_folder_names_the_file_in_the_way(tmp_path):
+    from semlayer.io.atomic import make_folder
+
+    assert make_folder(tmp_path / "a" / "b") == tmp_path / "a" / "b" and (tmp_path / "a" / "b").is_dir()
+    make_folder(tmp_path / "a" / "b")  # already there
+    (tmp_path / "f").write_text("x")
+    with pytest.raises(InputError, match=r"output .*f exists and is not a folder"):
+        make_folder(tmp_path / "f")
+    with pytest.raises(InputError, match=r"cannot make the folder .*f/sub/deeper: .*f is a file"):
+        make_folder(tmp_path / "f" / "sub" / "deeper")

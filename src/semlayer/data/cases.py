@@ -40,6 +40,7 @@ from semlayer.data.render import (
     place_shapes,
     silhouette_path,
 )
+from semlayer.io.atomic import make_folder
 
 CASES_VERSION = 1
 FULLY_VISIBLE = 0.98
@@ -179,7 +180,7 @@ def write_case(case: CaseFiles, root: str | Path) -> Path:
     from semlayer.io.atomic import write_atomic
 
     folder = Path(root) / case.id
-    folder.mkdir(parents=True, exist_ok=True)
+    make_folder(folder)
     for name, data in case.files.items():
         write_atomic(folder / name, data)
     return folder
@@ -303,7 +304,7 @@ def write_cases(selection: Selection, root: str | Path, *, params: dict | None =
     from semlayer.io.atomic import write_atomic
 
     root = Path(root)
-    root.mkdir(parents=True, exist_ok=True)
+    make_folder(root)
     ids = {c.id for c in selection.cases}
     for meta_path in sorted(root.glob("*/meta.json")):
         try:

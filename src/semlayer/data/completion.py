@@ -41,6 +41,7 @@ import numpy as np
 from semlayer.data.catalog import CatalogEntry
 from semlayer.data.geometry import Command, PaintSpec, close_subpaths, coverage, to_pathops, to_skia
 from semlayer.data.render import line_art_of_paths
+from semlayer.io.atomic import make_folder
 
 COMPLETION_VERSION = 1
 
@@ -248,7 +249,7 @@ def build_shard(args: tuple[str, int, int, int]) -> dict:
 
     out = Path(out_s)
     for sub in ("occluded", "visible", "whole", "shards"):
-        (out / sub).mkdir(parents=True, exist_ok=True)
+        make_folder(out / sub)
     cfg: CompletionConfig = _POOL["config"]
     start = time.perf_counter()
     rng = np.random.default_rng([seed, index])
@@ -330,7 +331,7 @@ def build_completion(
             raise ValueError(f"{out} holds a dataset built with other options; use another folder")
         history = list(old_meta.get("runs", []))
     for sub in ("occluded", "visible", "whole", "shards"):
-        (out / sub).mkdir(parents=True, exist_ok=True)
+        make_folder(out / sub)
     write_atomic(meta_path, json.dumps({"params": params, "complete": False, "runs": history}, indent=1, sort_keys=True) + "\n")
     n_shards = (count + config.shard_size - 1) // config.shard_size
     sizes = [min(config.shard_size, count - i * config.shard_size) for i in range(n_shards)]

@@ -19,6 +19,7 @@ from pathlib import Path
 
 from semlayer.data.sources import check_not_reserved
 from semlayer.errors import InputError
+from semlayer.io.atomic import make_folder
 
 
 def fetch_sets(
@@ -32,7 +33,7 @@ def fetch_sets(
     version npm does not have, ``RuntimeError`` when npm fails otherwise (no network, say).
     """
     cache = Path(cache)
-    cache.mkdir(parents=True, exist_ok=True)
+    make_folder(cache)
     exe = shutil.which(npm)
     out: dict[str, Path] = {}
     for spec in sets:

@@ -27,6 +27,7 @@ from semlayer.data.catalog import CatalogEntry, run_parallel
 from semlayer.data.cases import case_id
 from semlayer.data.geometry import visible_masks
 from semlayer.data.render import colorized, line_art, painted_masks, place_shapes
+from semlayer.io.atomic import make_folder
 
 DEFAULT_CAPTION = "colorize each semantic part of this line-art icon with a distinct flat color"
 SEGMENTATION_VERSION = 1
@@ -82,8 +83,8 @@ def build_segmentation(
     if not entries:
         raise ValueError("no icons to build the segmentation dataset from")
     out = Path(out)
-    (out / "source").mkdir(parents=True, exist_ok=True)
-    (out / "target").mkdir(parents=True, exist_ok=True)
+    make_folder(out / "source")
+    make_folder(out / "target")
     chosen = list(entries)[:limit] if limit else list(entries)
     start = time.perf_counter()
     tasks = [(e, float(stroke_widths[i % len(stroke_widths)]), size, padding, str(out)) for i, e in enumerate(chosen)]

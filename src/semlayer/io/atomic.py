@@ -63,3 +63,19 @@ def write_all_atomic(items: Sequence[tuple[str | Path, bytes | str]]) -> None:
         for tmp, _ in temps:
             if tmp:
                 _unlink(tmp)
+
+
+def make_folder(path: str | Path) -> Path:
+    """Create the output folder ``path`` (and its parents) if need be; a file in the way or
+    a folder that cannot be made raises :class:`InputError` naming it."""
+    path = Path(path)
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        blocker = next((p for p in (path, *path.parents) if p.exists() and not p.is_dir()), None)
+        if blocker == path:
+            raise InputError(f"output {path} exists and is not a folder") from None
+        if blocker is not None:
+            raise InputError(f"cannot make the folder {path}: {blocker} is a file") from None
+        raise InputError(f"cannot make the folder {path}: {exc.strerror or exc}") from None
+    return path

@@ -18,6 +18,7 @@ from pathlib import Path
 
 from semlayer import argtypes
 from semlayer.errors import InputError
+from semlayer.io.atomic import make_folder
 
 TASKS = {
     "segmentation": {"steps": 40_000, "lr": 1e-4, "resolution": 512, "batch_size": 1},
@@ -135,7 +136,7 @@ def _train_refiner(args) -> int:
             validation = Path(tmp) / "validation.npz"
             build_examples(case_folders(args.validation), kinds[0], validation, jobs=args.jobs or os.cpu_count() or 1)
         out = Path(args.out)
-        out.parent.mkdir(parents=True, exist_ok=True)
+        make_folder(out.parent)
         train(files, out, validation=validation, epochs=args.epochs, lr=args.lr, seed=args.seed, log=log)
     log(f"weights in {out}")
     return 0
@@ -165,7 +166,7 @@ def main(argv: list[str] | None = None) -> int:
         precision = "bf16" if cuda and torch.cuda.is_bf16_supported() else "no"
     frozen_dtype = {"bf16": torch.bfloat16, "fp16": torch.float16}.get(precision, torch.float32)
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    make_folder(out)
 
     def log(message: str) -> None:
         print(f"semlayer train {args.task}: {message}", file=sys.stderr, flush=True)

@@ -9,7 +9,7 @@ import pytest
 
 from semlayer.cli import main
 from semlayer.stages.rasterize import make_canvas, render_svg
-from tests.conftest import iou, svg_string
+from tests.conftest import full_disk_for, iou, svg_string
 
 ICON = svg_string(
     '<circle cx="200" cy="256" r="110"/>',
@@ -176,16 +176,7 @@ def test_an_output_named_as_a_bitmap_is_refused(icon_file, tmp_path, capsys):
 
 
 def test_an_output_that_fails_to_write_leaves_no_other_output(icon_file, tmp_path, capsys, monkeypatch):
-    import tempfile
-
-    real = tempfile.mkstemp
-
-    def full_disk(*args, **kwargs):
-        if kwargs.get("prefix", "").startswith(".o.json"):
-            raise OSError(28, "No space left on device")
-        return real(*args, **kwargs)
-
-    monkeypatch.setattr(tempfile, "mkstemp", full_disk)
+    full_disk_for(monkeypatch, "o.json")
     args = ["decompose", str(icon_file), "-o", str(tmp_path / "o.svg"), "--json", str(tmp_path / "o.json")]
     assert main([*args, "--preview", str(tmp_path / "o.png")]) == 2
     err = capsys.readouterr().err

@@ -2,12 +2,12 @@
 is bad input naming it."""
 
 import os
-import tempfile
 
 import pytest
 
 from semlayer.errors import InputError
 from semlayer.io.atomic import write_all_atomic, write_atomic
+from tests.conftest import full_disk_for
 
 
 def test_write_atomic_replaces_the_whole_file_with_the_usual_mode(tmp_path):
@@ -22,14 +22,7 @@ def test_write_atomic_replaces_the_whole_file_with_the_usual_mode(tmp_path):
 
 
 def test_all_files_or_none(tmp_path, monkeypatch):
-    real = tempfile.mkstemp
-
-    def failing(*args, **kwargs):
-        if kwargs.get("prefix", "").startswith(".b.json"):
-            raise OSError(28, "No space left on device")
-        return real(*args, **kwargs)
-
-    monkeypatch.setattr(tempfile, "mkstemp", failing)
+    full_disk_for(monkeypatch, "b.json")
     (tmp_path / "a.svg").write_text("old")
     with pytest.raises(InputError, match=r"cannot write .*b\.json: No space left on device"):
         write_all_atomic([(tmp_path / "a.svg", "new"), (tmp_path / "b.json", b"{}"), (tmp_path / "c.png", b"x")])

@@ -6,8 +6,9 @@ input, within a time limit; the seconds each took are printed.
 The inputs are built here, at sizes a real icon never reaches (``--scale`` multiplies them):
 a stroked spiral of 100,000 line segments, a filled disc of 60,000 segments with a hole, a
 ring drawn by 50,000 segments, 20,000 dots, groups nested 5,000 deep, a transform list of
-10,000 entries, a style sheet of 20,000 rules, a chain of 300 ``<use>`` references and
-20,000 sibling paths. Prints one line per input (outcome, seconds, message) and exits 1 when
+10,000 entries, a style sheet of 20,000 rules, a chain of 300 ``<use>`` references,
+20,000 sibling paths and a grid of 100 separate rings (100 parts, each on its own for the
+order). Prints one line per input (outcome, seconds, message) and exits 1 when
 any raised anything but :class:`semlayer.errors.InputError` or ran past ``--timeout``.
 
 Measured (2026-12-20, this machine, one process): see ``docs/measurements.md#fuzzing``.
@@ -51,6 +52,12 @@ def inputs(scale: float = 1.0) -> dict[str, bytes]:
     k = n(20_000)
     rules = "".join(f".c{j}{{stroke:#000}}" for j in range(k))
     siblings = "".join(f'<path d="M{j % 500} {j // 500 % 500}h1" stroke="#000"/>' for j in range(n(20_000)))
+    side = max(2, int(round(10 * math.sqrt(scale))))
+    pitch = 500 / side
+    grid = "".join(
+        f'<circle cx="{6 + (x + 0.5) * pitch:.2f}" cy="{6 + (y + 0.5) * pitch:.2f}" r="{0.36 * pitch:.2f}" fill="#fff" stroke="#000" stroke-width="4"/>'
+        for x in range(side) for y in range(side)
+    )
     docs = {
         "spiral of 100,000 segments": f'<path fill="none" stroke="#000" stroke-width="3" d="{polyline(spiral)}"/>',
         "filled disc of 60,000 segments": f'<path fill="#000" d="{polyline(wobbly)}Z {polyline(hole)}Z"/>',
@@ -61,6 +68,7 @@ def inputs(scale: float = 1.0) -> dict[str, bytes]:
         "20,000 style rules": f"<style>{rules}</style>{RING}",
         "300 chained uses": f'<defs>{chain}</defs><use href="#u0"/>',
         "20,000 sibling paths": siblings,
+        "100 separate rings": grid,
     }
     return {name: (HEAD + body + "</svg>").encode() for name, body in docs.items()}
 

@@ -14,6 +14,7 @@ from semlayer.stages.order import (
     order_layers,
     pair_cues,
     solve,
+    tie_break,
 )
 from semlayer.types import AmodalPart
 
@@ -210,3 +211,49 @@ def test_past_the_time_limit_the_best_order_found_is_used(monkeypatch):
     assert result.solver == NOT_PROVEN
     assert sorted(result.order) == list(range(n))
     assert result.objective == pytest.approx(objective_value(problem, result.order))
+
+
+def test_separate_groups_are_ordered_apart_and_interleaved_largest_lowest():
+    # 30 parts in 15 disjoint pairs: in each pair the upper part hides the lower one's
+    # completion. No term links two pairs; the tie-break alone orders the pairs.
+    n = 30
+    areas = [1000 - 7 * k for k in range(n)]
+    terms = tuple(CoverageTerm(2 * k, 1 << (2 * k + 1), 50.0) for k in range(n // 2))
+    problem = OrderProblem(n, terms, tie_break(areas), np.zeros((n, n)))
+    result = solve(problem)
+    assert result.solver == "15 groups"
+    rank = {p: r for r, p in enumerate(result.order)}
+    assert all(rank[2 * k + 1] > rank[2 * k] for k in range(n // 2))  # every coverage term earned
+    exact = solve(problem, solver="milp")
+    assert result.objective == pytest.approx(exact.objective)  # here the greedy merge is exact too
+
+
+def test_grouped_and_whole_solutions_earn_the_same_coverage():
+    rng = np.random.default_rng(3)
+    groups = [list(range(0, 6)), list(range(6, 11)), list(range(11, 17))]
+    n = 17
+    terms = []
+    for g in groups:
+        for _ in range(8):
+            part = int(rng.choice(g))
+            others = [j for j in g if j != part]
+            coverers = sum(1 << int(j) for j in rng.choice(others, size=int(rng.integers(1, 3)), replace=False))
+            terms.append(CoverageTerm(part, coverers, float(rng.normal() * 10)))
+    tie = tie_break([int(a) for a in rng.integers(100, 1000, size=n)])
+    grouped = solve(OrderProblem(n, tuple(terms), tie, np.zeros((n, n))))
+    assert grouped.solver == "3 groups"
+    whole = solve(OrderProblem(n, tuple(terms), tie), solver="milp")
+    no_tie = OrderProblem(n, tuple(terms), np.zeros((n, n)))
+    assert objective_value(no_tie, grouped.order) == pytest.approx(objective_value(no_tie, whole.order))
+    assert abs(grouped.objective - whole.objective) < 0.5  # at most the tie-break differs
+
+
+def test_a_prior_links_parts_into_one_group():
+    n = 16
+    prior = np.zeros((n, n))
+    for k in range(n - 1):
+        prior[k, k + 1] = 5.0  # a chain: each above the next
+    problem = OrderProblem(n, (), tie_break([1] * n) + prior, prior)
+    result = solve(problem)
+    assert result.solver == "milp"
+    assert result.order == tuple(range(n - 1, -1, -1))

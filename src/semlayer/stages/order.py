@@ -59,6 +59,9 @@ class OrderProblem:
     terms: tuple[CoverageTerm, ...]
     pairwise: np.ndarray
     """``(n, n)`` float: ``pairwise[i, j]`` is earned when i is above j (tie-break, priors)."""
+    prior: np.ndarray | None = None
+    """The part of ``pairwise`` that is not the tie-break (:func:`tie_break`), when known:
+    parts that neither it nor a coverage term links can be ordered apart (:func:`solve`)."""
 
 
 @dataclass(frozen=True)
@@ -147,9 +150,8 @@ def build_problem(
                 for v, c in zip(masks, counts.tolist()):
                     terms.append(CoverageTerm(i, int(v), sign * float(c)))
     pairwise = tie_break([int(a.sum()) for a in amodal])
-    if prior is not None:
-        pairwise = pairwise + np.asarray(prior, dtype=np.float64)
-    return OrderProblem(n, tuple(terms), pairwise)
+    prior = np.zeros((n, n)) if prior is None else np.asarray(prior, dtype=np.float64)
+    return OrderProblem(n, tuple(terms), pairwise + prior, prior)
 
 
 def depth_evidence(parts: Sequence[AmodalPart]) -> np.ndarray:
@@ -308,16 +310,83 @@ NOT_PROVEN = "milp (time limit: best order found)"
 
 
 def solve(problem: OrderProblem, *, solver: str = "auto", dp_max_parts: int = 14) -> OrderResult:
-    """Solve the ordering ILP exactly."""
+    """Solve the ordering ILP exactly.
+
+    ``auto``: the dynamic programme up to ``dp_max_parts`` parts, else HiGHS. Past that
+    size, where the problem knows its prior, the parts fall into groups that no coverage
+    term or prior links (a grid of separate dots: each dot alone), each group is solved on
+    its own, and the groups' orders are interleaved by the tie-break, larger parts lower
+    (exact for the coverage terms and priors; the tie-break across groups is followed
+    greedily). One order of a hundred separate parts took HiGHS its whole time limit."""
     if solver not in ("auto", "milp", "dp"):
         raise ValueError(f"solver must be 'auto', 'milp' or 'dp', got {solver!r}")
     if problem.n <= 1:
         return OrderResult(tuple(range(problem.n)), 0.0, "trivial")
+    if solver == "auto" and problem.n > dp_max_parts and problem.prior is not None:
+        groups = _groups(problem)
+        if len(groups) > 1:
+            return _solve_groups(problem, groups, dp_max_parts)
     if solver == "dp" or (solver == "auto" and problem.n <= dp_max_parts):
         if problem.n > 22:
             raise ValueError(f"the dp solver handles at most 22 parts, got {problem.n}")
         return _solve_dp(problem)
     return _solve_milp(problem)
+
+
+def _groups(problem: OrderProblem) -> list[list[int]]:
+    """Parts linked, directly or not, by a coverage term or a nonzero prior; each group
+    sorted, the groups by their first part."""
+    parent = list(range(problem.n))
+
+    def find(x: int) -> int:
+        while parent[x] != x:
+            parent[x] = parent[parent[x]]
+            x = parent[x]
+        return x
+
+    def join(a: int, b: int) -> None:
+        parent[find(a)] = find(b)
+
+    for t in problem.terms:
+        for j in range(problem.n):
+            if (t.coverers >> j) & 1:
+                join(t.part, j)
+    assert problem.prior is not None
+    for i, j in zip(*np.nonzero((problem.prior != 0) | (problem.prior.T != 0))):
+        join(int(i), int(j))
+    groups: dict[int, list[int]] = {}
+    for k in range(problem.n):
+        groups.setdefault(find(k), []).append(k)
+    return sorted(groups.values())
+
+
+def _solve_groups(problem: OrderProblem, groups: list[list[int]], dp_max_parts: int) -> OrderResult:
+    orders = []
+    proven = True
+    for members in groups:
+        local = {g: k for k, g in enumerate(members)}
+        terms = tuple(
+            CoverageTerm(local[t.part], sum(1 << local[j] for j in members if (t.coverers >> j) & 1), t.weight)
+            for t in problem.terms
+            if t.part in local
+        )
+        idx = np.array(members)
+        sub = OrderProblem(len(members), terms, problem.pairwise[np.ix_(idx, idx)], problem.prior[np.ix_(idx, idx)])
+        result = solve(sub, solver="auto", dp_max_parts=dp_max_parts)
+        proven = proven and result.solver != NOT_PROVEN
+        orders.append([members[k] for k in result.order])
+    # The tie-break alone links the groups: place, from the bottom, the largest of the
+    # groups' lowest remaining parts (the part more others are "smaller" than).
+    tie = problem.pairwise - problem.prior
+    larger = (tie > 0).sum(axis=0)  # larger[k]: how many parts the tie-break puts above k
+    heads = [0] * len(orders)
+    order: list[int] = []
+    while len(order) < problem.n:
+        g = max((g for g in range(len(orders)) if heads[g] < len(orders[g])), key=lambda g: larger[orders[g][heads[g]]])
+        order.append(orders[g][heads[g]])
+        heads[g] += 1
+    name = f"{len(groups)} groups" if proven else NOT_PROVEN
+    return OrderResult(tuple(order), objective_value(problem, order), name)
 
 
 def objective_value(problem: OrderProblem, order: Sequence[int]) -> float:

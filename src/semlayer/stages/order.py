@@ -336,27 +336,18 @@ def solve(problem: OrderProblem, *, solver: str = "auto", dp_max_parts: int = 14
 def _groups(problem: OrderProblem) -> list[list[int]]:
     """Parts linked, directly or not, by a coverage term or a nonzero prior; each group
     sorted, the groups by their first part."""
-    parent = list(range(problem.n))
+    from scipy.sparse.csgraph import connected_components
 
-    def find(x: int) -> int:
-        while parent[x] != x:
-            parent[x] = parent[parent[x]]
-            x = parent[x]
-        return x
-
-    def join(a: int, b: int) -> None:
-        parent[find(a)] = find(b)
-
+    assert problem.prior is not None
+    linked = (problem.prior != 0) | (problem.prior.T != 0)
     for t in problem.terms:
         for j in range(problem.n):
             if (t.coverers >> j) & 1:
-                join(t.part, j)
-    assert problem.prior is not None
-    for i, j in zip(*np.nonzero((problem.prior != 0) | (problem.prior.T != 0))):
-        join(int(i), int(j))
+                linked[t.part, j] = linked[j, t.part] = True
+    _, labels = connected_components(linked, directed=False)
     groups: dict[int, list[int]] = {}
-    for k in range(problem.n):
-        groups.setdefault(find(k), []).append(k)
+    for k, label in enumerate(labels.tolist()):
+        groups.setdefault(label, []).append(k)
     return sorted(groups.values())
 
 

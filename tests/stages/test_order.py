@@ -257,3 +257,39 @@ def test_a_prior_links_parts_into_one_group():
     result = solve(problem)
     assert result.solver == "milp"
     assert result.order == tuple(range(n - 1, -1, -1))
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_lazy_transitivity_reaches_the_same_optimum(seed):
+    from semlayer.stages.order import _solve_milp
+
+    rng = np.random.default_rng(100 + seed)
+    n = 9
+    terms = tuple(
+        t
+        for t in (
+            CoverageTerm(int(rng.integers(n)), int(rng.integers(1, 1 << n)), float(rng.normal() * 10))
+            for _ in range(3 * n)
+        )
+        if not (t.coverers >> t.part) & 1
+    )
+    problem = OrderProblem(n, terms, rng.random((n, n)) * 3.0)  # strong pairwise: cycles tempt
+    exact = solve(problem, solver="dp")
+    lazy = _solve_milp(problem, lazy=True)
+    assert lazy.solver == "milp"
+    assert sorted(lazy.order) == list(range(n))
+    assert lazy.objective == pytest.approx(exact.objective, abs=1e-6)
+    assert objective_value(problem, lazy.order) == pytest.approx(exact.objective, abs=1e-6)
+
+
+def test_cycles_of_a_tournament():
+    from semlayer.stages.order import _cycles
+
+    above = np.zeros((4, 4), bool)
+    for i, j in ((0, 1), (1, 2), (2, 0), (0, 3), (1, 3), (2, 3)):  # 0 > 1 > 2 > 0, all above 3
+        above[i, j] = True
+    assert _cycles(above) == [(0, 1, 2)]
+    order = np.zeros((4, 4), bool)
+    for i in range(4):
+        order[i, :i] = True
+    assert _cycles(order) == []

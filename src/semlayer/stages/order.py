@@ -443,11 +443,21 @@ def _solve_dp(problem: OrderProblem) -> OrderResult:
     return OrderResult(tuple(order), float(best[full]), "dp")
 
 
-def _solve_milp(problem: OrderProblem) -> OrderResult:
+LAZY_TRANSITIVITY_PARTS = 30
+"""Past this many parts HiGHS gets the transitivity rows a solution breaks, round by round,
+instead of all ``n (n - 1) (n - 2) / 3`` of them at once: a mosaic of 85 linked parts has
+197,540 of them (5.3 s in HiGHS with all rows). Up to it, all rows, as before (the
+benchmarks' icons have at most 22 parts, and their orders stay as they were)."""
+
+
+def _solve_milp(problem: OrderProblem, *, lazy: bool | None = None) -> OrderResult:
+    import time
+
     from scipy.optimize import Bounds, LinearConstraint, milp
     from scipy.sparse import coo_matrix
 
     n = problem.n
+    lazy = n > LAZY_TRANSITIVITY_PARTS if lazy is None else lazy
     pairs = [(i, j) for i in range(n) for j in range(n) if i != j]
     xi = {p: k for k, p in enumerate(pairs)}
     nx = len(pairs)
@@ -470,16 +480,21 @@ def _solve_milp(problem: OrderProblem) -> OrderResult:
         lo.append(lower)
         hi.append(upper)
 
+    def add_cycle_row(i: int, j: int, k: int) -> None:
+        """Forbid the cycle i above j above k above i."""
+        add_row([(xi[i, j], 1.0), (xi[j, k], 1.0), (xi[k, i], 1.0)], -np.inf, 2.0)
+
     for i in range(n):
         for j in range(i + 1, n):
             add_row([(xi[i, j], 1.0), (xi[j, i], 1.0)], 1.0, 1.0)
-    # Transitivity: with x_ij + x_ji = 1, the rotations of a cycle give the same row, so
-    # each of the two cyclic orientations of a triple is written once.
-    for i in range(n):
-        for j in range(i + 1, n):
-            for k in range(j + 1, n):
-                add_row([(xi[i, j], 1.0), (xi[j, k], 1.0), (xi[k, i], 1.0)], -np.inf, 2.0)
-                add_row([(xi[i, k], 1.0), (xi[k, j], 1.0), (xi[j, i], 1.0)], -np.inf, 2.0)
+    if not lazy:
+        # Transitivity: with x_ij + x_ji = 1, the rotations of a cycle give the same row,
+        # so each of the two cyclic orientations of a triple is written once.
+        for i in range(n):
+            for j in range(i + 1, n):
+                for k in range(j + 1, n):
+                    add_cycle_row(i, j, k)
+                    add_cycle_row(i, k, j)
     for t_idx, t in enumerate(problem.terms):
         v = nx + t_idx
         c[v] = -t.weight
@@ -489,28 +504,50 @@ def _solve_milp(problem: OrderProblem) -> OrderResult:
         else:  # z >= x_j,part for every coverer j
             for j in members:
                 add_row([(v, 1.0), (xi[j, t.part], -1.0)], 0.0, np.inf)
-    a = coo_matrix((vals, (rows, cols)), shape=(len(lo), nv)).tocsr()
-    res = milp(
-        c,
-        constraints=LinearConstraint(a, np.array(lo), np.array(hi)),
-        integrality=np.ones(nv),
-        bounds=Bounds(0, 1),
-        options={"time_limit": MILP_TIME_LIMIT},
-    )
-    if res.x is None:
-        if res.status != 1:  # 1: the time limit, with no integer solution found yet
-            raise RuntimeError(f"ordering ILP failed: {res.message}")
-        # The pairwise preferences alone: each part above those it is preferred over.
-        order = tuple(int(i) for i in np.argsort((problem.pairwise - problem.pairwise.T).sum(axis=1), kind="stable"))
-        return OrderResult(order, objective_value(problem, order), NOT_PROVEN)
-    x = np.round(res.x[:nx]).astype(int)
-    above = np.zeros(n, dtype=int)
-    for (i, j), k in xi.items():
-        above[i] += x[k]
+    deadline = time.monotonic() + MILP_TIME_LIMIT
+    while True:
+        a = coo_matrix((vals, (rows, cols)), shape=(len(lo), nv)).tocsr()
+        res = milp(
+            c,
+            constraints=LinearConstraint(a, np.array(lo), np.array(hi)),
+            integrality=np.ones(nv),
+            bounds=Bounds(0, 1),
+            options={"time_limit": max(deadline - time.monotonic(), 0.01)},
+        )
+        if res.x is None:
+            if res.status != 1:  # 1: the time limit, with no integer solution found yet
+                raise RuntimeError(f"ordering ILP failed: {res.message}")
+            # The pairwise preferences alone: each part above those it is preferred over.
+            order = tuple(int(i) for i in np.argsort((problem.pairwise - problem.pairwise.T).sum(axis=1), kind="stable"))
+            return OrderResult(order, objective_value(problem, order), NOT_PROVEN)
+        above_of = np.zeros((n, n), dtype=bool)
+        x = np.round(res.x[:nx]).astype(bool)
+        for (i, j), k in xi.items():
+            above_of[i, j] = x[k]
+        cycles = _cycles(above_of) if lazy else []
+        if not cycles or res.status == 1 or time.monotonic() >= deadline:
+            break
+        for i, j, k in cycles:
+            add_cycle_row(i, j, k)
+    above = above_of.sum(axis=1)
     order = tuple(int(i) for i in np.argsort(above, kind="stable"))
-    if res.status == 1:  # the time limit: the best order found, not proven optimal
+    if res.status == 1 or cycles:  # the time limit: the best order found, not proven optimal
         return OrderResult(order, objective_value(problem, order), NOT_PROVEN)
     return OrderResult(order, float(-res.fun), "milp")
+
+
+def _cycles(above: np.ndarray) -> list[tuple[int, int, int]]:
+    """The 3-cycles ``(i, j, k)`` of the tournament ``above`` (i above j above k above i),
+    each once, smallest index first. A tournament without them is an order."""
+    m = above.astype(np.int64)
+    closing = (m @ m > 0) & above.T  # (i, k): some j has i above j above k, and k is above i
+    found = set()
+    for i, k in zip(*np.nonzero(closing)):
+        for j in np.flatnonzero(above[i] & above[:, k]):
+            cycle = (int(i), int(j), int(k))
+            r = cycle.index(min(cycle))
+            found.add(cycle[r:] + cycle[:r])
+    return sorted(found)
 
 
 def order_layers(

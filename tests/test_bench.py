@@ -83,7 +83,11 @@ def test_bench_scores_a_perfect_fake_pipeline_and_lists_failures(tmp_path, monke
     assert failed["error"] == "RuntimeError: boom"
     assert (failed["seg_miou"], failed["seg_pq"], failed["fidelity"]) == (0.0, 0.0, 0.0)
     assert nocomp["summary"]["seg_miou"] == pytest.approx(0.5)
+    # One case scores 1 and the other 0: the interval of their mean spans both.
+    assert nocomp["summary"]["seg_miou_ci95"] == [0.0, 1.0]
+    assert main["summary"]["seg_miou_ci95"] == [1.0, 1.0]
     md = (out / "results.md").read_text()
+    assert "| no completion | svg | all | 2 | 0.0-100.0 |" in md
     assert "| no completion | svg | 2 | 1 | 50.0 |" in md
     assert "Failures: 1" in md and "RuntimeError: boom" in md
     assert (out / "gallery" / "worst-01.png").is_file()
@@ -180,3 +184,25 @@ def test_bench_refuses_an_unknown_option_before_running(tmp_path, capsys):
     out.write_text("a file")
     assert bench.main([str(dev), "--out", str(out / "sub"), "-q", "--limit", "1"]) == 2
     assert f"{out} is a file" in capsys.readouterr().err
+
+
+def test_bootstrap_interval_holds_the_mean_and_narrows_with_more_cases():
+    rng = np.random.default_rng(3)
+    few = rng.uniform(0.8, 1.0, size=20)
+    many = rng.uniform(0.8, 1.0, size=500)
+    lo, hi = bench.bootstrap_interval(few)
+    assert lo < few.mean() < hi
+    lo2, hi2 = bench.bootstrap_interval(many)
+    assert lo2 < many.mean() < hi2
+    # The width of a mean's interval falls as one over the square root of the cases.
+    assert (hi2 - lo2) < 0.4 * (hi - lo)
+    # The normal approximation: about 2 x 1.96 standard errors wide.
+    se = many.std(ddof=1) / np.sqrt(many.size)
+    assert (hi2 - lo2) == pytest.approx(2 * 1.96 * se, rel=0.15)
+    # Reproducible, and missing values are left out.
+    assert bench.bootstrap_interval(list(few) + [None]) == (lo, hi)
+    assert bench.bootstrap_interval([0.7, 0.7, 0.7]) == (pytest.approx(0.7), pytest.approx(0.7))
+    assert bench.bootstrap_interval([]) is None
+    assert bench.bootstrap_interval([None]) is None
+    with pytest.raises(ValueError, match="level"):
+        bench.bootstrap_interval(few, level=1.5)

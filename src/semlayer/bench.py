@@ -175,12 +175,36 @@ def _run_case(task: tuple[int, Run, str, str, bool]) -> dict:
     return row
 
 
+BOOTSTRAP_RESAMPLES = 2000
+BOOTSTRAP_SEED = 0
+
+
+def bootstrap_interval(values, *, level: float = 0.95, resamples: int = BOOTSTRAP_RESAMPLES,
+                       seed: int = BOOTSTRAP_SEED) -> tuple[float, float] | None:
+    """Percentile bootstrap interval of the mean of ``values`` (the cases of a benchmark
+    drawn again with replacement, ``resamples`` times, from a fixed seed so that a report
+    is reproducible); ``None`` for no values. It says how far a figure measured on these
+    few cases may lie from the same figure on many more cases like them."""
+    v = np.asarray([x for x in values if x is not None], dtype=float)
+    if v.size == 0:
+        return None
+    if not 0.0 < level < 1.0:
+        raise ValueError(f"level must lie between 0 and 1, got {level}")
+    rng = np.random.default_rng(seed)
+    means = v[rng.integers(0, v.size, size=(resamples, v.size))].mean(axis=1)
+    tail = (1.0 - level) / 2.0
+    lo, hi = np.quantile(means, [tail, 1.0 - tail])
+    return float(min(lo, v.mean())), float(max(hi, v.mean()))
+
+
 def _summary(rows: list[dict]) -> dict:
     out: dict = {"cases": len(rows), "failed": sum(1 for r in rows if not r["ok"])}
     for m in METRICS:
         vals = [r[m] for r in rows if r.get(m) is not None]
         out[m] = float(np.mean(vals)) if vals else None
         out[f"{m}_n"] = len(vals)
+        interval = bootstrap_interval(vals)
+        out[f"{m}_ci95"] = list(interval) if interval is not None else None
     ok = [r for r in rows if r["ok"]]
     out["seconds_median"] = float(statistics.median([r["seconds"] for r in ok])) if ok else None
     out["seconds_mean"] = float(np.mean([r["seconds"] for r in ok])) if ok else None
@@ -199,6 +223,12 @@ def _fmt(metric: str, value) -> str:
     if metric == "occ_cd":
         return f"{value:.2f}"
     return f"{value:.3f}"
+
+
+def _fmt_interval(metric: str, interval) -> str:
+    if interval is None:
+        return "-"
+    return f"{_fmt(metric, interval[0])}-{_fmt(metric, interval[1])}"
 
 
 def markdown(results: dict) -> str:
@@ -240,6 +270,21 @@ def markdown(results: dict) -> str:
         for name in sorted(groups):
             s = _summary(groups[name])
             lines.append(f"| {name} | {s['cases']} | {s['failed']} | " + " | ".join(_fmt(m, s[m]) for m in METRICS) + " |")
+    lines += ["", "95 % intervals of the means (bootstrap over cases, "
+              f"{BOOTSTRAP_RESAMPLES:,} resamples): how far each figure may lie from the same figure "
+              "on many more cases like these:", "",
+              "| method | input | subset | cases | " + " | ".join(METRICS) + " |",
+              "| --- | --- | --- | --- | " + " | ".join("---" for _ in METRICS) + " |"]
+    for run in runs:
+        subsets = [("all", run["cases"])]
+        if run["method"] == main_method:
+            widths = sorted({r["stroke_width"] for r in run["cases"]})
+            if len(widths) > 1:
+                subsets += [(f"stroke {w:g} px", [r for r in run["cases"] if r["stroke_width"] == w]) for w in widths]
+        for name, rows in subsets:
+            s = _summary(rows)
+            lines.append(f"| {run['method']} | {run['input']} | {name} | {s['cases']} | "
+                         + " | ".join(_fmt_interval(m, s[f"{m}_ci95"]) for m in METRICS) + " |")
     failures = [(run, r) for run in runs for r in run["cases"] if not r["ok"]]
     lines += ["", f"Failures: {len(failures)}", ""]
     for run, r in failures:

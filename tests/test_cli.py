@@ -215,3 +215,72 @@ def test_usage_errors_exit_2(capsys):
     assert main(["decompose"]) == 2
     assert main(["frobnicate"]) == 2
     assert main([]) == 2
+
+
+BALL_AND_BAND = svg_string(
+    '<circle cx="256" cy="256" r="160"/>',
+    '<path d="M216 99.1 L296 99.1 L296 412.9 L216 412.9 Z" fill="none"/>',
+)
+
+
+def test_above_holds_parts_in_the_users_order(tmp_path, capsys):
+    from pathlib import Path
+
+    src = Path(__file__).resolve().parent.parent / "examples" / "ball-and-band.svg"  # the README's example
+    first, second = tmp_path / "first.json", tmp_path / "second.json"
+    assert main(["decompose", str(src), "-o", str(tmp_path / "a.svg"), "--json", str(first), "-q"]) == 0
+    parts = json.loads(first.read_text())["parts"]
+    band = min(parts, key=lambda p: p["visible_area"])["id"]
+    caps = sorted(p["id"] for p in parts if p["id"] != band)
+    args = ["decompose", str(src), "-o", str(tmp_path / "b.svg"), "--json", str(second)]
+    for cap in caps:
+        args += ["--above", f"{band}:{cap}"]
+    assert main(args) == 0
+    held = json.loads(second.read_text())["parts"]
+    # The band on top hides the caps' seams: they are one ball under it, and the drawing
+    # is the same.
+    assert (band, caps) == (0, [1, 2])  # the ids the README gives
+    assert [p["id"] for p in held] == [caps[0], band]
+    assert held[0]["fragment_ids"] == caps and held[0]["completion"] == "ellipse"
+    assert iou(ink_of((tmp_path / "b.svg").read_bytes()), ink_of(src.read_bytes())) > 0.95
+
+
+@pytest.mark.parametrize(
+    "pins, message",
+    [
+        (["0:9"], "--above names no part 9: this input's parts are 0, 1, 2"),
+        (["0:1", "1:2", "2:0"], "--above holds parts above each other in a cycle"),
+        (["0-1"], "--above expects UPPER:LOWER part ids"),
+        (["1:1"], "a part cannot lie above itself"),
+    ],
+)
+def test_bad_above_exits_2_without_output(tmp_path, capsys, pins, message):
+    src = tmp_path / "ball.svg"
+    src.write_bytes(BALL_AND_BAND)
+    out = tmp_path / "out.svg"
+    args = ["decompose", str(src), "-o", str(out)]
+    for pin in pins:
+        args += ["--above", pin]
+    assert main(args) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and len(err.splitlines()) == 1
+    assert not out.exists()
+
+
+def test_a_pin_between_fragments_that_merge_is_left_out_with_a_warning():
+    from dataclasses import replace
+
+    from semlayer.config import PipelineConfig
+    from semlayer.pipeline import decompose
+
+    plain = decompose(BALL_AND_BAND)
+    band = min(plain.layers, key=lambda layer: layer.part.visible.sum()).part.id
+    left, right = sorted(layer.part.id for layer in plain.layers if layer.part.id != band)
+    # The band above both caps makes them one ball; "right above left" then names one part.
+    config = PipelineConfig()
+    pins = ((band, left), (band, right), (right, left))
+    icon = decompose(BALL_AND_BAND, config=replace(config, order=replace(config.order, above=pins)))
+    assert [(layer.part.id, layer.part.fragments) for layer in icon.layers] == [(left, (left, right)), (band, (band,))]
+    assert icon.warnings == (
+        f"--above {right}:{left} left out: parts {right} and {left} are fragments of one part, {left}",
+    )

@@ -33,6 +33,14 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("-o", "--output", required=True, help="layered SVG to write ('-' for stdout; a .svgz name is gzip-compressed)")
     d.add_argument("--json", metavar="FILE", help="write a JSON report of parts and timings")
     d.add_argument("--preview", metavar="FILE.png", help="write a preview sheet (PNG)")
+    d.add_argument(
+        "--above",
+        action="append",
+        default=[],
+        metavar="UPPER:LOWER",
+        help="hold part UPPER above part LOWER (ids as in an earlier output's data-part, same input and "
+        "settings); the hidden geometry is completed for that order; repeatable",
+    )
     _add_config_args(d)
     b = sub.add_parser(
         "batch",
@@ -81,7 +89,10 @@ def _config_from_args(args: argparse.Namespace):
     from semlayer.config import PipelineConfig, with_overrides
 
     try:
-        cfg = with_overrides(PipelineConfig(), backends=args.backend, options=args.option, order=args.order)
+        cfg = with_overrides(
+            PipelineConfig(), backends=args.backend, options=args.option, order=args.order,
+            above=getattr(args, "above", []),
+        )
     except ValueError as exc:
         raise InputError(str(exc)) from None
     if args.stroke_width is not None:

@@ -69,6 +69,10 @@ class OrderConfig:
     min_overlap: int = 8
     """Overlaps of at most this many pixels count as none in the ``paper`` objective's 0/1
     indicators (anti-aliasing makes touching parts overlap by a few pixels)."""
+    above: tuple[tuple[int, int], ...] = ()
+    """A user's corrections: pairs of part ids ``(upper, lower)`` (the ``data-part`` ids of
+    an earlier output of the same input and settings) held in that order. The completion
+    then hides the lower part's outline under the upper one, and the order keeps them."""
 
 
 @dataclass(frozen=True)
@@ -132,9 +136,11 @@ def with_overrides(
     backends: Sequence[str] = (),
     options: Sequence[str] = (),
     order: str | None = None,
+    above: Sequence[str] = (),
 ) -> PipelineConfig:
     """Apply command-line style overrides: ``backends`` as ``STAGE=NAME``, ``options`` as
-    ``STAGE.KEY=VALUE`` (VALUE parsed as JSON when it parses), ``order`` an ILP objective.
+    ``STAGE.KEY=VALUE`` (VALUE parsed as JSON when it parses), ``order`` an ILP objective,
+    ``above`` as ``UPPER:LOWER`` part ids (:attr:`OrderConfig.above`).
     Raises ``ValueError`` naming the first malformed item."""
     cfg = config
     for item in backends:
@@ -153,4 +159,15 @@ def with_overrides(
         if order not in ("weighted", "paper"):
             raise ValueError(f"order objective must be 'weighted' or 'paper', got {order!r}")
         cfg = replace(cfg, order=replace(cfg.order, objective=order))
+    pins = []
+    for item in above:
+        upper, sep, lower = item.partition(":")
+        if not sep or not upper.strip().isdigit() or not lower.strip().isdigit():
+            raise ValueError(f"--above expects UPPER:LOWER part ids (as in data-part), got {item!r}")
+        pair = (int(upper), int(lower))
+        if pair[0] == pair[1]:
+            raise ValueError(f"--above {item}: a part cannot lie above itself")
+        pins.append(pair)
+    if pins:
+        cfg = replace(cfg, order=replace(cfg.order, above=cfg.order.above + tuple(pins)))
     return cfg

@@ -70,9 +70,11 @@ def decompose(source: str | Path | bytes, *, config: PipelineConfig | None = Non
     with _timed(timings, "segment"):
         visible = segment(drawing, backend=segmenter, max_parts=MAX_PARTS)
 
-    # 3. Amodal completion of every instance.
+    # 3. Amodal completion of every instance (a user's corrections of the order, if any,
+    # decide which outlines count as hidden).
+    pins = _check_pins(config.order.above, visible)
     with _timed(timings, "complete"):
-        completed = complete(drawing, visible, backend=completer)
+        completed = complete(drawing, visible, backend=completer, above=pins)
 
     # 4. Merge completed fragments of one object (IoU > tau).
     with _timed(timings, "merge"):
@@ -80,8 +82,9 @@ def decompose(source: str | Path | bytes, *, config: PipelineConfig | None = Non
 
     # 5. Order the layers with the ILP.
     with _timed(timings, "order"):
+        fixed, pin_notes = _fixed_pairs(pins, merged)
         result = order_layers(
-            merged, config=config.order, stroke_width=drawing.stroke_width, ink=drawing.ink
+            merged, config=config.order, stroke_width=drawing.stroke_width, ink=drawing.ink, fixed=fixed
         )
         stack = [merged[i] for i in result.order]
         # The completion backend may refine its completions now that the order is known
@@ -107,7 +110,7 @@ def decompose(source: str | Path | bytes, *, config: PipelineConfig | None = Non
             if solid is None:
                 solid = _solid_pieces(drawing, layers, visible, vectorizer, drawn=drawn)
 
-    warnings = list(drawing.warnings)
+    warnings = list(drawing.warnings) + pin_notes
     if result.solver == NOT_PROVEN:
         warnings.append(f"the layer order of {len(merged)} parts is the best found in {MILP_TIME_LIMIT:g} s, not proven optimal")
     warnings.extend(off_domain)
@@ -124,6 +127,55 @@ def decompose(source: str | Path | bytes, *, config: PipelineConfig | None = Non
         warnings=tuple(warnings),
         visible_parts=tuple(visible),
     )
+
+
+def _check_pins(pins, visible) -> tuple[tuple[int, int], ...]:
+    """The user's ``(upper, lower)`` part ids, checked against the visible parts: each id
+    must name one, and the pairs must not hold parts above each other in a cycle."""
+    from semlayer.errors import InputError
+    from semlayer.stages.order import check_fixed
+
+    if not pins:
+        return ()
+    ids = sorted(p.id for p in visible)
+    unknown = sorted({k for pair in pins for k in pair if k not in ids})
+    if unknown:
+        listed = ", ".join(map(str, ids[:40])) + (", ..." if len(ids) > 40 else "")
+        raise InputError(
+            f"--above names no part {', '.join(map(str, unknown))}: this input's parts are {listed}"
+        )
+    index = {k: i for i, k in enumerate(ids)}
+    try:
+        check_fixed(len(ids), [(index[a], index[b]) for a, b in pins])
+    except ValueError:
+        raise InputError("--above holds parts above each other in a cycle") from None
+    return tuple(dict.fromkeys((int(a), int(b)) for a, b in pins))
+
+
+def _fixed_pairs(pins, merged) -> tuple[list[tuple[int, int]], list[str]]:
+    """The pins as pairs of indices into ``merged`` (a merged part answers for each of its
+    fragments), and a note for each pin left out: its two parts were merged into one, or,
+    once fragments are one part, it closes a cycle with the pins before it."""
+    from semlayer.stages.order import check_fixed
+
+    owner = {f: k for k, part in enumerate(merged) for f in part.fragments}
+    fixed: list[tuple[int, int]] = []
+    notes = []
+    for a, b in pins:
+        ua, ub = owner[a], owner[b]
+        if ua == ub:
+            notes.append(f"--above {a}:{b} left out: parts {a} and {b} are fragments of one part, {merged[ua].id}")
+            continue
+        try:
+            check_fixed(len(merged), fixed + [(ua, ub)])
+        except ValueError:
+            notes.append(
+                f"--above {a}:{b} left out: with fragments merged into parts "
+                f"{merged[ua].id} and {merged[ub].id}, it closes a cycle with the pins before it"
+            )
+            continue
+        fixed.append((ua, ub))
+    return fixed, notes
 
 
 MAX_PARTS = 128

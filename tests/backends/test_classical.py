@@ -711,3 +711,50 @@ def test_too_many_parts_are_refused_before_their_masks_are_built(monkeypatch, sh
     with pytest.raises(TooManyParts, match=r"^(at least )?1(29|44) visible parts found; at most 128 are decomposed") as info:
         ClassicalSegmenter().segment(drawing, max_parts=128)
     assert info.value.limit == 128 and built == []
+
+
+BALL = '<circle cx="256" cy="256" r="160"/>'
+BAND = '<path d="M216 99.1 L296 99.1 L296 412.9 L216 412.9 Z" fill="none"/>'
+
+
+def test_a_users_order_decides_what_is_hidden_and_completed():
+    from semlayer.pipeline import decompose
+    from semlayer.config import PipelineConfig
+    from dataclasses import replace
+    from tests.conftest import svg_string
+
+    # A ball with a band across it: three faces, and the drawing does not say which is on
+    # top. Held above both caps, the band hides their seams: the caps are one ball.
+    svg = svg_string(BALL, BAND)
+    plain = decompose(svg)
+    assert len(plain.layers) == 3
+    band = min(plain.layers, key=lambda layer: layer.part.visible.sum()).part.id
+    caps = [layer.part.id for layer in plain.layers if layer.part.id != band]
+    config = PipelineConfig()
+    config = replace(config, order=replace(config.order, above=tuple((band, c) for c in caps)))
+    pinned = decompose(svg, config=config)
+    assert [layer.part.id for layer in pinned.layers] == [min(caps), band]
+    ball = pinned.layers[0].part
+    assert sorted(ball.fragments) == sorted(caps)
+    assert iou(ball.amodal, painted_mask(BALL)) > 0.98
+    assert pinned.warnings == ()
+
+
+def test_the_completer_keeps_pins_against_its_votes(circle_behind_square):
+    drawing, circle, square = circle_behind_square
+    parts = ClassicalSegmenter().segment(drawing)
+    c = max(parts, key=lambda p: iou(p.mask, painted_mask(circle)))
+    s = max(parts, key=lambda p: iou(p.mask, painted_mask(square)))
+    free = {a.id: a for a in ClassicalCompleter().complete(drawing, parts)}
+    assert free[c.id].method == "ellipse"
+    held = {a.id: a for a in ClassicalCompleter().complete(drawing, parts, above=[(c.id, s.id)])}
+    # The circle held above the square is not completed under it; the square has nothing
+    # hidden (its whole outline shows), and the evidence now says the circle is above.
+    assert held[c.id].method == "visible"
+    def grown(a):
+        return np.count_nonzero(a.amodal & ~a.visible)
+
+    assert grown(held[c.id]) < 0.1 * grown(free[c.id])
+    assert held[c.id].above.get(s.id, 0) > 0 and c.id not in held[s.id].above
+    with pytest.raises(ValueError, match="no part with id 99"):
+        ClassicalCompleter().complete(drawing, parts, above=[(c.id, 99)])

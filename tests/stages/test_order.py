@@ -293,3 +293,98 @@ def test_cycles_of_a_tournament():
     for i in range(4):
         order[i, :i] = True
     assert _cycles(order) == []
+
+
+def _brute_force_fixed(problem):
+    ok = [
+        p for p in itertools.permutations(range(problem.n))
+        if all(p.index(i) > p.index(j) for i, j in problem.fixed)
+    ]
+    return max(objective_value(problem, p) for p in ok)
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_fixed_pairs_are_kept_at_the_best_order_that_keeps_them(seed):
+    from semlayer.stages.order import _solve_milp
+
+    rng = np.random.default_rng(200 + seed)
+    n = 6
+    terms = tuple(
+        t
+        for t in (
+            CoverageTerm(int(rng.integers(n)), int(rng.integers(1, 1 << n)), float(rng.normal() * 10))
+            for _ in range(3 * n)
+        )
+        if not (t.coverers >> t.part) & 1
+    )
+    free = OrderProblem(n, terms, rng.random((n, n)) * 0.01)
+    best = solve(free, solver="dp")
+    # Hold the free optimum's top part under its bottom part, and one more pair.
+    fixed = ((best.order[0], best.order[-1]), (best.order[1], best.order[-2]))
+    problem = OrderProblem(n, terms, free.pairwise, None, fixed)
+    want = _brute_force_fixed(problem)
+    assert want < best.objective  # the pins cost something here
+    for result in (solve(problem, solver="dp"), solve(problem, solver="milp"), _solve_milp(problem, lazy=True)):
+        rank = {p: r for r, p in enumerate(result.order)}
+        assert all(rank[i] > rank[j] for i, j in fixed)
+        assert result.objective == pytest.approx(want, abs=1e-6)
+
+
+def test_fixed_pairs_link_groups_and_survive_the_time_limit(monkeypatch):
+    import semlayer.stages.order as order_module
+    from semlayer.stages.order import NOT_PROVEN
+
+    # 30 separate parts: a pin links the top and the bottom one of the tie-break.
+    n = 30
+    areas = [1000 - 7 * k for k in range(n)]
+    problem = OrderProblem(n, (), tie_break(areas), np.zeros((n, n)), ((0, 29),))
+    result = solve(problem)
+    assert result.solver == "29 groups"
+    assert result.order.index(0) > result.order.index(29)
+    rng = np.random.default_rng(0)
+    hard = OrderProblem(40, (), rng.random((40, 40)), None, ((3, 7), (7, 11)))
+    monkeypatch.setattr(order_module, "MILP_TIME_LIMIT", 1e-4)
+    late = solve(hard, solver="milp")
+    assert late.solver == NOT_PROVEN
+    assert late.order.index(3) > late.order.index(7) > late.order.index(11)
+
+
+def test_fixed_pairs_are_checked():
+    from semlayer.stages.order import check_fixed, respect_fixed
+
+    assert check_fixed(3, [(2, 0), (2, 0), (1, 0)]) == ((1, 0), (2, 0))
+    with pytest.raises(ValueError, match="cycle"):
+        check_fixed(3, [(0, 1), (1, 2), (2, 0)])
+    with pytest.raises(ValueError, match="does not name"):
+        check_fixed(3, [(0, 3)])
+    with pytest.raises(ValueError, match="does not name"):
+        check_fixed(3, [(1, 1)])
+    with pytest.raises(ValueError, match="cycle"):
+        solve(OrderProblem(3, (), np.zeros((3, 3)), None, ((0, 1), (1, 0))), solver="dp")
+    # The repair moves as little as it can: 0 must lie above 2.
+    assert respect_fixed([0, 1, 2, 3], [(0, 2)]) == (1, 2, 0, 3)
+    assert respect_fixed([3, 2, 1, 0], [(0, 2)]) == (3, 2, 1, 0)
+
+
+def test_order_layers_keeps_fixed_pairs_against_the_masks():
+    square = box(10, 40, 10, 40)
+    circle = box(25, 55, 25, 55)
+    parts = [
+        AmodalPart(id=0, visible=square, amodal=square),
+        AmodalPart(id=1, visible=circle & ~square, amodal=circle),
+    ]
+    assert order_layers(parts).order == (1, 0)  # the square hides the circle's corner
+    assert order_layers(parts, fixed=[(1, 0)]).order == (0, 1)
+
+
+def test_pins_reach_only_completers_that_take_them():
+    from semlayer.stages.complete import accepts_above
+    from semlayer.backends.classical.complete import ClassicalCompleter
+
+    class Plain:
+        def complete(self, drawing, parts):
+            return []
+
+    assert accepts_above(ClassicalCompleter())
+    assert not accepts_above(Plain())
+    assert not accepts_above(object())

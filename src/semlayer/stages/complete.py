@@ -40,11 +40,27 @@ def settle(drawing: Drawing, stack: Sequence[AmodalPart], *, backend: object) ->
     return out
 
 
+def accepts_above(backend: object) -> bool:
+    """Whether ``backend.complete`` takes ``above``: pairs of part ids held in order."""
+    import inspect
+
+    try:
+        return "above" in inspect.signature(backend.complete).parameters  # type: ignore[attr-defined]
+    except (TypeError, ValueError, AttributeError):
+        return False
+
+
 def complete(
-    drawing: Drawing, parts: Sequence[VisiblePart], *, backend: Completer
+    drawing: Drawing, parts: Sequence[VisiblePart], *, backend: Completer, above: Sequence[tuple[int, int]] = ()
 ) -> list[AmodalPart]:
-    """Run ``backend`` and check that every visible part is accounted for exactly once."""
-    completed = list(backend.complete(drawing, parts))
+    """Run ``backend`` and check that every visible part is accounted for exactly once.
+    ``above``: pairs of part ids ``(upper, lower)`` a user holds in order, passed on to a
+    backend whose ``complete`` takes them (:func:`accepts_above`); the order stage keeps
+    them in any case."""
+    if above and accepts_above(backend):
+        completed = list(backend.complete(drawing, parts, above=tuple(above)))  # type: ignore[call-arg]
+    else:
+        completed = list(backend.complete(drawing, parts))
     problems = []
     covered: list[int] = []
     for part in completed:

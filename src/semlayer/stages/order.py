@@ -62,6 +62,9 @@ class OrderProblem:
     prior: np.ndarray | None = None
     """The part of ``pairwise`` that is not the tie-break (:func:`tie_break`), when known:
     parts that neither it nor a coverage term links can be ordered apart (:func:`solve`)."""
+    fixed: tuple[tuple[int, int], ...] = ()
+    """Pairs ``(i, j)``: part i must lie above part j, whatever the objective (a user's
+    correction of the order). Every solver keeps them; they must not form a cycle."""
 
 
 @dataclass(frozen=True)
@@ -89,6 +92,7 @@ def build_problem(
     prior: np.ndarray | None = None,
     penalty_regions: Sequence[np.ndarray] | None = None,
     ink: np.ndarray | None = None,
+    fixed: Sequence[tuple[int, int]] = (),
 ) -> OrderProblem:
     """Coverage terms of the ordering ILP from visible and amodal painted masks.
 
@@ -96,6 +100,7 @@ def build_problem(
     ``prior``: optional ``(n, n)`` extra reward for "i above j" (added to the tie-break).
     ``penalty_regions``: the part of each visible mask that no upper part may cover
     (default: the visible masks). See :func:`visible_cores`.
+    ``fixed``: pairs ``(i, j)`` with i held above j (:attr:`OrderProblem.fixed`).
     ``ink``: when given, extra regions leave out ink pixels: a part's painted region always
     overlaps its neighbours' along the stroke they share (each holds the half stroke on its
     side), whatever the order, while hidden geometry lies under an upper part's face.
@@ -151,7 +156,40 @@ def build_problem(
                     terms.append(CoverageTerm(i, int(v), sign * float(c)))
     pairwise = tie_break([int(a.sum()) for a in amodal])
     prior = np.zeros((n, n)) if prior is None else np.asarray(prior, dtype=np.float64)
-    return OrderProblem(n, tuple(terms), pairwise + prior, prior)
+    return OrderProblem(n, tuple(terms), pairwise + prior, prior, check_fixed(n, fixed))
+
+
+def check_fixed(n: int, fixed: Sequence[tuple[int, int]]) -> tuple[tuple[int, int], ...]:
+    """``fixed`` as a sorted tuple of distinct pairs, or ``ValueError`` where a pair names no
+    part, names one part twice, or the pairs hold parts above each other in a cycle."""
+    pairs = sorted({(int(i), int(j)) for i, j in fixed})
+    for i, j in pairs:
+        if not (0 <= i < n and 0 <= j < n) or i == j:
+            raise ValueError(f"fixed pair ({i}, {j}) does not name two of the {n} parts")
+    if pairs and len(respect_fixed(range(n), pairs)) < n:
+        raise ValueError("the fixed pairs hold parts above each other in a cycle")
+    return tuple(pairs)
+
+
+def respect_fixed(order: Sequence[int], fixed: Sequence[tuple[int, int]]) -> tuple[int, ...]:
+    """``order`` (bottom to top) with the fewest moves that put every pair ``(i, j)`` of
+    ``fixed`` with i above j: from the bottom, the first part of ``order`` with no part
+    still to come that it must lie above. Parts in a cycle of ``fixed`` are left out."""
+    order = list(order)
+    below: dict[int, set[int]] = {}
+    for i, j in fixed:
+        below.setdefault(int(i), set()).add(int(j))
+    placed: set[int] = set()
+    out: list[int] = []
+    pending = order
+    while pending:
+        k = next((k for k in pending if below.get(k, set()) <= placed), None)
+        if k is None:
+            break
+        out.append(k)
+        placed.add(k)
+        pending = [p for p in pending if p != k]
+    return tuple(out)
 
 
 def depth_evidence(parts: Sequence[AmodalPart]) -> np.ndarray:
@@ -322,6 +360,8 @@ def solve(problem: OrderProblem, *, solver: str = "auto", dp_max_parts: int = 14
         raise ValueError(f"solver must be 'auto', 'milp' or 'dp', got {solver!r}")
     if problem.n <= 1:
         return OrderResult(tuple(range(problem.n)), 0.0, "trivial")
+    if problem.fixed:
+        check_fixed(problem.n, problem.fixed)
     if solver == "auto" and problem.n > dp_max_parts and problem.prior is not None:
         groups = _groups(problem)
         if len(groups) > 1:
@@ -340,6 +380,8 @@ def _groups(problem: OrderProblem) -> list[list[int]]:
 
     assert problem.prior is not None
     linked = (problem.prior != 0) | (problem.prior.T != 0)
+    for i, j in problem.fixed:
+        linked[i, j] = linked[j, i] = True
     for t in problem.terms:
         for j in range(problem.n):
             if (t.coverers >> j) & 1:
@@ -362,7 +404,8 @@ def _solve_groups(problem: OrderProblem, groups: list[list[int]], dp_max_parts: 
             if t.part in local
         )
         idx = np.array(members)
-        sub = OrderProblem(len(members), terms, problem.pairwise[np.ix_(idx, idx)], problem.prior[np.ix_(idx, idx)])
+        fixed = tuple((local[i], local[j]) for i, j in problem.fixed if i in local)
+        sub = OrderProblem(len(members), terms, problem.pairwise[np.ix_(idx, idx)], problem.prior[np.ix_(idx, idx)], fixed)
         result = solve(sub, solver="auto", dp_max_parts=dp_max_parts)
         proven = proven and result.solver != NOT_PROVEN
         orders.append([members[k] for k in result.order])
@@ -405,6 +448,8 @@ def _gains(problem: OrderProblem) -> np.ndarray:
         for j in range(n):
             if i != j and problem.pairwise[j, i]:
                 gain[i] += problem.pairwise[j, i] * ((subsets >> j) & 1)
+    for i, j in problem.fixed:  # i must lie above j: never directly below a set holding j
+        gain[i][((subsets >> j) & 1).astype(bool)] = -np.inf
     return gain
 
 
@@ -504,6 +549,11 @@ def _solve_milp(problem: OrderProblem, *, lazy: bool | None = None) -> OrderResu
         else:  # z >= x_j,part for every coverer j
             for j in members:
                 add_row([(v, 1.0), (xi[j, t.part], -1.0)], 0.0, np.inf)
+    lb = np.zeros(nv)
+    ub = np.ones(nv)
+    for i, j in problem.fixed:
+        lb[xi[i, j]] = 1.0
+        ub[xi[j, i]] = 0.0
     deadline = time.monotonic() + MILP_TIME_LIMIT
     while True:
         a = coo_matrix((vals, (rows, cols)), shape=(len(lo), nv)).tocsr()
@@ -511,7 +561,7 @@ def _solve_milp(problem: OrderProblem, *, lazy: bool | None = None) -> OrderResu
             c,
             constraints=LinearConstraint(a, np.array(lo), np.array(hi)),
             integrality=np.ones(nv),
-            bounds=Bounds(0, 1),
+            bounds=Bounds(lb, ub),
             options={"time_limit": max(deadline - time.monotonic(), 0.01)},
         )
         if res.x is None:
@@ -519,6 +569,7 @@ def _solve_milp(problem: OrderProblem, *, lazy: bool | None = None) -> OrderResu
                 raise RuntimeError(f"ordering ILP failed: {res.message}")
             # The pairwise preferences alone: each part above those it is preferred over.
             order = tuple(int(i) for i in np.argsort((problem.pairwise - problem.pairwise.T).sum(axis=1), kind="stable"))
+            order = respect_fixed(order, problem.fixed)
             return OrderResult(order, objective_value(problem, order), NOT_PROVEN)
         above_of = np.zeros((n, n), dtype=bool)
         x = np.round(res.x[:nx]).astype(bool)
@@ -531,6 +582,8 @@ def _solve_milp(problem: OrderProblem, *, lazy: bool | None = None) -> OrderResu
             add_cycle_row(i, j, k)
     above = above_of.sum(axis=1)
     order = tuple(int(i) for i in np.argsort(above, kind="stable"))
+    if cycles:  # out of time with cycles left: the order by wins, kept to the fixed pairs
+        order = respect_fixed(order, problem.fixed)
     if res.status == 1 or cycles:  # the time limit: the best order found, not proven optimal
         return OrderResult(order, objective_value(problem, order), NOT_PROVEN)
     return OrderResult(order, float(-res.fun), "milp")
@@ -557,12 +610,14 @@ def order_layers(
     stroke_width: float | None = None,
     ink: np.ndarray | None = None,
     prior: np.ndarray | None = None,
+    fixed: Sequence[tuple[int, int]] = (),
 ) -> OrderResult:
     """Order completed parts bottom to top with the configured ILP objective and solver.
 
     ``stroke_width`` (pixels): when given, the visibility penalty uses the visible masks'
     cores (:func:`visible_cores`) instead of the whole masks. ``ink``: when given, the
-    reward counts hidden area off the ink only (see :func:`build_problem`).
+    reward counts hidden area off the ink only (see :func:`build_problem`). ``fixed``: pairs
+    of indices ``(i, j)``, part i held above part j (:attr:`OrderProblem.fixed`).
     """
     config = config or OrderConfig()
     visible = [p.visible for p in parts]
@@ -612,5 +667,6 @@ def order_layers(
         prior=prior,
         penalty_regions=visible_cores(visible, stroke_width) if stroke_width else None,
         ink=ink,
+        fixed=fixed,
     )
     return solve(problem, solver=config.solver, dp_max_parts=config.dp_max_parts)

@@ -76,6 +76,11 @@ class _Seen:
     mask: np.ndarray
 
 
+PIN_VOTES = 1.0
+"""Votes added for a pair of parts a user holds in order (``complete(..., above=...)``),
+over the votes the other way, which are dropped."""
+
+
 @dataclass(frozen=True)
 class ClassicalCompleter:
     smooth_angle: float = 25.0
@@ -213,7 +218,12 @@ class ClassicalCompleter:
     order on/off: ``cache/train6`` 85.30 -> 86.84, ``cache/tune6`` 91.86 -> 91.90 (PNG 91.30
     -> 91.89), ``cache/tune2`` 79.38 -> 80.61; the other figures within 0.1."""
 
-    def complete(self, drawing: Drawing, parts: Sequence[VisiblePart]) -> list[AmodalPart]:
+    def complete(
+        self, drawing: Drawing, parts: Sequence[VisiblePart], *, above: Sequence[tuple[int, int]] = ()
+    ) -> list[AmodalPart]:
+        """Complete every part. ``above``: pairs of part ids ``(upper, lower)`` that a user
+        holds in that order: the provisional rank keeps them, the upper part may hide the
+        lower one's outline, and they travel to the order stage as depth evidence."""
         w = float(drawing.stroke_width)
         shape = drawing.shape
         n = len(parts)
@@ -243,7 +253,16 @@ class ClassicalCompleter:
         self._hiding_votes(contours, votes, w)
         if self.hiding_in_order:
             evidence = votes
-        rank = self._provisional_rank(parts, votes)
+        index_of = {p.id: i for i, p in enumerate(parts)}
+        unknown = sorted({k for pair in above for k in pair if k not in index_of})
+        if unknown:
+            raise ValueError(f"no part with id {', '.join(map(str, unknown))} to hold in order")
+        fixed = tuple((index_of[a], index_of[b]) for a, b in above)
+        for a, b in fixed:
+            for m in {id(votes): votes, id(evidence): evidence}.values():
+                m[a, b] = max(m[a, b], m[b, a]) + PIN_VOTES
+                m[b, a] = 0.0
+        rank = self._provisional_rank(parts, votes, fixed)
 
         # 3. Visible spans, hidden spans and their ends.
         exits: list[_End] = []
@@ -644,8 +663,8 @@ class ClassicalCompleter:
         return total
 
     @staticmethod
-    def _provisional_rank(parts: Sequence[VisiblePart], votes: np.ndarray) -> np.ndarray:
-        from semlayer.stages.order import OrderProblem, solve, tie_break
+    def _provisional_rank(parts: Sequence[VisiblePart], votes: np.ndarray, fixed=()) -> np.ndarray:
+        from semlayer.stages.order import OrderProblem, check_fixed, respect_fixed, solve, tie_break
 
         n = len(parts)
         areas = [int(p.mask.sum()) for p in parts]
@@ -653,9 +672,9 @@ class ClassicalCompleter:
         if n > 14:
             # Greedy for very many parts: sort by net votes, ties by area.
             net = votes.sum(axis=1) - votes.sum(axis=0)
-            order = sorted(range(n), key=lambda k: (net[k], -areas[k]))
+            order = list(respect_fixed(sorted(range(n), key=lambda k: (net[k], -areas[k])), check_fixed(n, fixed)))
         else:
-            order = list(solve(OrderProblem(n, (), pairwise), solver="dp").order)
+            order = list(solve(OrderProblem(n, (), pairwise, None, check_fixed(n, fixed)), solver="dp").order)
         rank = np.zeros(n, dtype=np.int64)
         for r, k in enumerate(order):
             rank[k] = r

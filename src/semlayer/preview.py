@@ -88,6 +88,19 @@ def preview_png(icon: LayeredIcon) -> bytes:
     canvas.scale(fit, fit)
     canvas.drawImage(skia.Image.fromarray(seg, colorType=skia.kRGBA_8888_ColorType), 0, 0)
     canvas.restore()
+    # Each part's id (its data-part; --above takes these) where the part is widest.
+    ox1, oy1 = panel_origin(1)
+    halo = skia.Paint(AntiAlias=True, Color=skia.ColorWHITE, Style=skia.Paint.kStroke_Style, StrokeWidth=3)
+    for part, (x, y, radius) in zip(icon.visible_parts, (_label_spot(p.mask) for p in icon.visible_parts)):
+        size = min(14.0, radius * fit * 1.4)
+        if size < 8.0:
+            continue
+        label_font = skia.Font(skia.Typeface("DejaVu Sans"), size)
+        text = str(part.id)
+        tx = ox1 + x * fit - label_font.measureText(text) / 2
+        ty = oy1 + y * fit + size * 0.36
+        canvas.drawString(text, tx, ty, label_font, halo)
+        canvas.drawString(text, tx, ty, label_font, text_paint)
 
     # 3. Completed layers, translucent, in user units mapped to the panel.
     scale = fit / drawing.canvas.scale
@@ -145,6 +158,25 @@ def preview_png(icon: LayeredIcon) -> bytes:
     del x0, y0
     image = surface.makeImageSnapshot()
     return bytes(image.encodeToData(skia.EncodedImageFormat.kPNG, 100))
+
+
+def _label_spot(mask: np.ndarray) -> tuple[float, float, float]:
+    """A point of ``mask`` far from its edge, as ``(x, y, distance)`` in pixels: of the
+    points at least 0.8 times as far as the farthest, the one nearest the mask's centroid
+    (a band's middle, not its end)."""
+    from scipy import ndimage
+
+    rows = np.flatnonzero(mask.any(axis=1))
+    cols = np.flatnonzero(mask.any(axis=0))
+    if rows.size == 0:
+        return 0.0, 0.0, 0.0
+    crop = np.pad(mask[rows[0] : rows[-1] + 1, cols[0] : cols[-1] + 1], 1)
+    dist = ndimage.distance_transform_edt(crop)
+    ys, xs = np.nonzero(dist >= 0.8 * dist.max())
+    cy, cx = (np.argwhere(crop).mean(axis=0))
+    k = int(np.argmin((ys - cy) ** 2 + (xs - cx) ** 2))
+    y, x = int(ys[k]), int(xs[k])
+    return float(x - 1 + cols[0]) + 0.5, float(y - 1 + rows[0]) + 0.5, float(dist[y, x])
 
 
 def _gray_image(gray: np.ndarray):

@@ -236,7 +236,10 @@ def test_above_holds_parts_in_the_users_order(tmp_path, capsys):
     for cap in caps:
         args += ["--above", f"{band}:{cap}"]
     assert main(args) == 0
-    held = json.loads(second.read_text())["parts"]
+    report = json.loads(second.read_text())
+    assert report["held_above"] == [[band, cap] for cap in caps]
+    assert json.loads(first.read_text())["held_above"] == []
+    held = report["parts"]
     # The band on top hides the caps' seams: they are one ball under it, and the drawing
     # is the same.
     assert (band, caps) == (0, [1, 2])  # the ids the README gives

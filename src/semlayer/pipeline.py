@@ -82,7 +82,7 @@ def decompose(source: str | Path | bytes, *, config: PipelineConfig | None = Non
 
     # 5. Order the layers with the ILP.
     with _timed(timings, "order"):
-        fixed, pin_notes = _fixed_pairs(pins, merged)
+        fixed, held, pin_notes = _fixed_pairs(pins, merged)
         result = order_layers(
             merged, config=config.order, stroke_width=drawing.stroke_width, ink=drawing.ink, fixed=fixed
         )
@@ -126,6 +126,7 @@ def decompose(source: str | Path | bytes, *, config: PipelineConfig | None = Non
         timings=timings,
         warnings=tuple(warnings),
         visible_parts=tuple(visible),
+        held=_still_held(held, layers),
     )
 
 
@@ -152,14 +153,16 @@ def _check_pins(pins, visible) -> tuple[tuple[int, int], ...]:
     return tuple(dict.fromkeys((int(a), int(b)) for a, b in pins))
 
 
-def _fixed_pairs(pins, merged) -> tuple[list[tuple[int, int]], list[str]]:
+def _fixed_pairs(pins, merged) -> tuple[list[tuple[int, int]], tuple[tuple[int, int], ...], list[str]]:
     """The pins as pairs of indices into ``merged`` (a merged part answers for each of its
-    fragments), and a note for each pin left out: its two parts were merged into one, or,
-    once fragments are one part, it closes a cycle with the pins before it."""
+    fragments), the pins kept (as given), and a note for each pin left out: its two parts
+    were merged into one, or, once fragments are one part, it closes a cycle with the pins
+    before it."""
     from semlayer.stages.order import check_fixed
 
     owner = {f: k for k, part in enumerate(merged) for f in part.fragments}
     fixed: list[tuple[int, int]] = []
+    kept: list[tuple[int, int]] = []
     notes = []
     for a, b in pins:
         ua, ub = owner[a], owner[b]
@@ -175,7 +178,15 @@ def _fixed_pairs(pins, merged) -> tuple[list[tuple[int, int]], list[str]]:
             )
             continue
         fixed.append((ua, ub))
-    return fixed, notes
+        kept.append((a, b))
+    return fixed, tuple(kept), notes
+
+
+def _still_held(pins, layers) -> tuple[tuple[int, int], ...]:
+    """The pins that the final layers keep: both parts there (as parts or fragments), the
+    upper one above. (A drawing redrawn as its solid shapes has other layers.)"""
+    level = {f: layer.order for layer in layers for f in layer.part.fragments}
+    return tuple((a, b) for a, b in pins if a in level and b in level and level[a] > level[b])
 
 
 MAX_PARTS = 128

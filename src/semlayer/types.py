@@ -175,6 +175,9 @@ class LayeredIcon:
     timings: dict[str, float] = field(default_factory=dict)
     warnings: tuple[str, ...] = ()
     visible_parts: tuple[VisiblePart, ...] = ()
+    held: tuple[tuple[int, int], ...] = ()
+    """The user's pins (``OrderConfig.above``) that the order kept: ``(upper, lower)``
+    part ids."""
 
     def to_svg(self) -> str:
         from semlayer.io.svg_write import layered_svg

@@ -52,4 +52,5 @@ def report(icon: LayeredIcon) -> dict:
         "parts": parts,
         "timings": {k: round(v, 6) for k, v in icon.timings.items()},
         "warnings": list(icon.warnings),
+        "held_above": [list(pair) for pair in icon.held],
     }

@@ -287,3 +287,15 @@ def test_a_pin_between_fragments_that_merge_is_left_out_with_a_warning():
     assert icon.warnings == (
         f"--above {right}:{left} left out: parts {right} and {left} are fragments of one part, {left}",
     )
+
+
+def test_pins_are_reported_held_only_while_the_final_layers_keep_them():
+    from types import SimpleNamespace
+
+    from semlayer.pipeline import _still_held
+
+    def layer(order, *fragments):
+        return SimpleNamespace(order=order, part=SimpleNamespace(fragments=fragments))
+
+    layers = [layer(0, 1, 2), layer(1, 0), layer(2, 5)]
+    assert _still_held(((0, 1), (0, 2), (5, 0), (0, 5), (7, 0)), layers) == ((0, 1), (0, 2), (5, 0))

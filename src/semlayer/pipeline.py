@@ -117,6 +117,8 @@ def decompose(source: str | Path | bytes, *, config: PipelineConfig | None = Non
     if solid is not None:
         layers, visible, note = solid
         warnings.append(note)
+    kept = _still_held(held, layers)
+    warnings.extend(f"--above {a}:{b} left out: the ink was redrawn as its solid shapes" for a, b in held if (a, b) not in kept)
     timings["total"] = sum(timings.values())
     return LayeredIcon(
         canvas=drawing.canvas,
@@ -126,7 +128,7 @@ def decompose(source: str | Path | bytes, *, config: PipelineConfig | None = Non
         timings=timings,
         warnings=tuple(warnings),
         visible_parts=tuple(visible),
-        held=_still_held(held, layers),
+        held=kept,
     )
 
 

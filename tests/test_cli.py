@@ -233,8 +233,8 @@ def test_above_holds_parts_in_the_users_order(tmp_path, capsys):
     band = min(parts, key=lambda p: p["visible_area"])["id"]
     caps = sorted(p["id"] for p in parts if p["id"] != band)
     args = ["decompose", str(src), "-o", str(tmp_path / "b.svg"), "--json", str(second)]
-    for cap in caps:
-        args += ["--above", f"{band}:{cap}"]
+    for cap in caps:  # as ids, and as the layer names design tools show
+        args += ["--above", f"{band}:{cap}" if cap == caps[0] else f"part-{band}:part-{cap}"]
     assert main(args) == 0
     report = json.loads(second.read_text())
     assert report["held_above"] == [[band, cap] for cap in caps]

@@ -161,9 +161,11 @@ def with_overrides(
         cfg = replace(cfg, order=replace(cfg.order, objective=order))
     pins = []
     for item in above:
-        upper, sep, lower = item.partition(":")
-        if not sep or not upper.strip().isdigit() or not lower.strip().isdigit():
-            raise ValueError(f"--above expects UPPER:LOWER part ids (as in data-part), got {item!r}")
+        upper, sep, lower = (side.strip() for side in item.partition(":"))
+        # A layer's name in a design tool is its element id, part-<id>: take that too.
+        upper, lower = (side[5:] if side.startswith("part-") else side for side in (upper, lower))
+        if not sep or not upper.isdigit() or not lower.isdigit():
+            raise ValueError(f"--above expects UPPER:LOWER part ids (as in data-part, or part-3:part-5), got {item!r}")
         pair = (int(upper), int(lower))
         if pair[0] == pair[1]:
             raise ValueError(f"--above {item}: a part cannot lie above itself")

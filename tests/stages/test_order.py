@@ -25,6 +25,15 @@ def box(y0, y1, x0, x1, shape=(60, 60)):
     return m
 
 
+def random_terms(rng, n):
+    """``3 n`` random coverage terms over ``n`` parts (none covered by itself)."""
+    terms = (
+        CoverageTerm(int(rng.integers(n)), int(rng.integers(1, 1 << n)), float(rng.normal() * 10))
+        for _ in range(3 * n)
+    )
+    return tuple(t for t in terms if not (t.coverers >> t.part) & 1)
+
+
 def brute_force(problem):
     return max(objective_value(problem, p) for p in itertools.permutations(range(problem.n)))
 
@@ -265,14 +274,7 @@ def test_lazy_transitivity_reaches_the_same_optimum(seed):
 
     rng = np.random.default_rng(100 + seed)
     n = 9
-    terms = tuple(
-        t
-        for t in (
-            CoverageTerm(int(rng.integers(n)), int(rng.integers(1, 1 << n)), float(rng.normal() * 10))
-            for _ in range(3 * n)
-        )
-        if not (t.coverers >> t.part) & 1
-    )
+    terms = random_terms(rng, n)
     problem = OrderProblem(n, terms, rng.random((n, n)) * 3.0)  # strong pairwise: cycles tempt
     exact = solve(problem, solver="dp")
     lazy = _solve_milp(problem, lazy=True)
@@ -309,14 +311,7 @@ def test_fixed_pairs_are_kept_at_the_best_order_that_keeps_them(seed):
 
     rng = np.random.default_rng(200 + seed)
     n = 6
-    terms = tuple(
-        t
-        for t in (
-            CoverageTerm(int(rng.integers(n)), int(rng.integers(1, 1 << n)), float(rng.normal() * 10))
-            for _ in range(3 * n)
-        )
-        if not (t.coverers >> t.part) & 1
-    )
+    terms = random_terms(rng, n)
     free = OrderProblem(n, terms, rng.random((n, n)) * 0.01)
     best = solve(free, solver="dp")
     # Hold the free optimum's top part under its bottom part, and one more pair.

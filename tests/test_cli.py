@@ -299,3 +299,21 @@ def test_pins_are_reported_held_only_while_the_final_layers_keep_them():
 
     layers = [layer(0, 1, 2), layer(1, 0), layer(2, 5)]
     assert _still_held(((0, 1), (0, 2), (5, 0), (0, 5), (7, 0)), layers) == ((0, 1), (0, 2), (5, 0))
+
+
+def test_one_decompose_call_imports_neither_the_process_pool_nor_xml_sax(icon_file, tmp_path):
+    # Start-up counts in the one-second budget of a CLI call: modules only batch runs or
+    # nothing needs stay out of a plain decompose.
+    import subprocess
+    import sys
+
+    out = tmp_path / "out.svg"
+    code = (
+        "import sys\n"
+        "from semlayer.cli import main\n"
+        f"rc = main(['decompose', {str(icon_file)!r}, '-o', {str(out)!r}, '-q'])\n"
+        "print(rc, sorted(m for m in ('concurrent.futures.process', 'xml.sax.saxutils', 'statistics') if m in sys.modules))\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert done.stdout.split("\n")[-2] == "0 []", done.stdout + done.stderr
+    assert out.exists()

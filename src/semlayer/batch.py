@@ -25,10 +25,9 @@ from pathlib import Path
 
 from semlayer.config import PipelineConfig
 from semlayer.errors import InputError, SemlayerError
+from semlayer.io import BITMAP_SUFFIXES, SUFFIXES  # noqa: F401  (BITMAP_SUFFIXES: re-exported)
 from semlayer.io.atomic import make_folder
 
-BITMAP_SUFFIXES = (".png", ".jpg", ".jpeg", ".gif", ".bmp", ".webp", ".tif", ".tiff", ".ico", ".icns")
-SUFFIXES = (".svg", ".svgz") + BITMAP_SUFFIXES
 SUMMARY = "summary.json"
 LOW_FIDELITY = 0.9
 """Icons whose output reproduces less than this share of the input's ink are listed apart."""

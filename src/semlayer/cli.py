@@ -118,7 +118,7 @@ def _same_file(a: str, b: str) -> bool:
 
 
 def _decompose(args: argparse.Namespace) -> int:
-    from semlayer.batch import BITMAP_SUFFIXES
+    from semlayer.io import BITMAP_SUFFIXES
     from semlayer.io.atomic import write_all_atomic
     from semlayer.pipeline import decompose
 

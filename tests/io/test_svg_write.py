@@ -43,3 +43,10 @@ def test_straight_segments_are_told_from_curves_at_a_millionth():
     bent = line.copy()
     bent[2] += 0.01
     assert _lines(np.stack([line, near, bent])).tolist() == [True, True, False]
+
+
+def test_quoted_attribute_values_are_escaped():
+    from semlayer.io.svg_write import _quoted
+
+    assert _quoted("closed") == '"closed"'
+    assert _quoted('a<b & "c">') == '"a&lt;b &amp; &quot;c&quot;&gt;"'

@@ -12,11 +12,16 @@
 from __future__ import annotations
 
 import math
-from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
 from semlayer.types import LayeredIcon, VectorPath
+
+
+def _quoted(value: str) -> str:
+    """An XML attribute value in double quotes (``xml.sax.saxutils.quoteattr`` imports
+    ``urllib.request``, a tenth of a CLI call's import time for one attribute)."""
+    return '"' + value.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;").replace('"', "&quot;") + '"'
 
 
 def coordinate_decimals(scale: float, pixel_precision: float = 0.1) -> int:
@@ -87,7 +92,7 @@ def layered_svg(icon: LayeredIcon, *, decimals: int | None = None) -> str:
         if layer.path.filled:
             # An all-ink part given by its exact outline: painted by its fill alone.
             lines.append(
-                f'  <path id="part-{layer.part.id}" data-part="{layer.part.id}" data-kind={quoteattr(layer.part.kind)} '
+                f'  <path id="part-{layer.part.id}" data-part="{layer.part.id}" data-kind={_quoted(layer.part.kind)} '
                 f'fill="#000"{rule} stroke="none" d="{d}"/>'
             )
             continue
@@ -98,7 +103,7 @@ def layered_svg(icon: LayeredIcon, *, decimals: int | None = None) -> str:
         else:
             fill = "#000" if layer.part.kind == "thin" else "#fff"
         lines.append(
-            f'  <path id="part-{layer.part.id}" data-part="{layer.part.id}" data-kind={quoteattr(layer.part.kind)} '
+            f'  <path id="part-{layer.part.id}" data-part="{layer.part.id}" data-kind={_quoted(layer.part.kind)} '
             f'fill="{fill}"{rule} stroke="#000" stroke-width="{sw}" '
             f'stroke-linejoin="round" stroke-linecap="round" d="{d}"/>'
         )

@@ -298,6 +298,24 @@ def test_a_thick_stroke_cut_on_a_slant_keeps_its_centre_line_straight():
         assert 25 < y < 175
 
 
+@pytest.mark.parametrize("width", [8.0, 16.0])
+def test_an_arrow_drawn_as_ink_keeps_its_tip(width):
+    # Three round-capped strokes ending together at the tip (icon sets that ship strokes
+    # expanded to filled outlines, and bitmaps): the centre lines run out to the tip.
+    arrow = skia.Path()
+    for a, b in (((30, 100), (160, 100)), ((110, 50), (160, 100)), ((110, 150), (160, 100))):
+        arrow.moveTo(*a)
+        arrow.lineTo(*b)
+    _, painted = masks(arrow, stroke=width, open_stroke=True)
+    d = make_drawing(stroke=width)
+    vp = FitVectorizer().vectorize(d, part(painted, kind="open"))
+    check_well_formed(vp)
+    assert not vp.filled and vp.stats["sharpened_junctions"] == 1
+    pts = np.vstack([s.reshape(-1, 2) for s in pixel_subpaths(vp, d)])
+    assert np.hypot(*(pts - [160, 100]).T).min() < 1.5
+    assert vp.stats["centre_line_iou"] > 0.98 and iou(render(vp, d), painted) > 0.98
+
+
 # -- inputs given as outlines --------------------------------------------------------------
 def test_given_outline_takes_precedence():
     t = np.linspace(0, 2 * np.pi, 200, endpoint=False)

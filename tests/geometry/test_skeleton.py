@@ -3,7 +3,7 @@
 import numpy as np
 
 from semlayer.geometry.contours import band_distance
-from semlayer.geometry.skeleton import SkeletonGraph, prune_spurs, trim_corner_end
+from semlayer.geometry.skeleton import SkeletonGraph, prune_spurs, sharpen_junctions, skeleton_graph, trim_corner_end
 
 
 def _line(a, b, n=9):
@@ -84,3 +84,48 @@ def test_round_caps_and_pointed_tips_keep_their_ends():
     assert len(trim_corner_end(line, dist, 12.0)) == len(line)
     _, thin = _bar_distance("flat")
     assert len(trim_corner_end(line[:80], np.minimum(thin, 3.0), 3.0)) == 80  # too thin to tell
+
+
+def _stroked(segments, width: float, size: int = 200) -> np.ndarray:
+    import skia
+
+    path = skia.Path()
+    for a, b in segments:
+        path.moveTo(*a)
+        path.lineTo(*b)
+    surface = skia.Surface(size, size)
+    canvas = surface.getCanvas()
+    canvas.clear(skia.ColorWHITE)
+    paint = skia.Paint(Color=skia.ColorBLACK, Style=skia.Paint.kStroke_Style, StrokeWidth=width,
+                       StrokeCap=skia.Paint.kRound_Cap, AntiAlias=True)
+    canvas.drawPath(path, paint)
+    return surface.makeImageSnapshot().toarray()[..., 0] < 128
+
+
+def _junctions(graph):
+    return graph.nodes[graph.degree() >= 3]
+
+
+def test_an_arrows_tip_junction_moves_out_to_where_its_head_strokes_meet():
+    # Three round-capped strokes ending at (160, 100): thinning joins them short of it.
+    w = 16.0
+    mask = _stroked((((30, 100), (160, 100)), ((110, 50), (160, 100)), ((110, 150), (160, 100))), w)
+    graph = skeleton_graph(mask, prune=w)
+    (before,) = _junctions(graph)
+    assert np.hypot(*(before - [160.0, 100.0])) > 8.0
+    sharp, moved = sharpen_junctions(graph, band_distance(mask, w / 2 + 2), w / 2)
+    (after,) = _junctions(sharp)
+    assert moved == 1 and np.hypot(*(after - [160.0, 100.0])) < 3.0  # the pixel skeleton, unrefined
+    for a, b, poly in sharp.edges:  # every edge still runs from its node to its node
+        assert np.allclose(poly[0], sharp.nodes[a]) and np.allclose(poly[-1], sharp.nodes[b])
+
+
+def test_a_t_junction_and_a_cross_stay_where_they_are():
+    # Straight through lines have no crossing ahead of the junction.
+    w = 12.0
+    for segments in ((((20, 100), (180, 100)), ((100, 100), (100, 180))),
+                     (((20, 100), (180, 100)), ((100, 20), (100, 180)))):
+        mask = _stroked(segments, w)
+        graph = skeleton_graph(mask, prune=w)
+        sharp, moved = sharpen_junctions(graph, band_distance(mask, w / 2 + 2), w / 2)
+        assert moved == 0 and sharp is graph

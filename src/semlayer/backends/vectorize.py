@@ -45,6 +45,7 @@ from semlayer.geometry.skeleton import (
     trim_corner_end,
     pair_through_junctions,
     refine_centre_line,
+    sharpen_junctions,
     skeleton_graph,
 )
 from semlayer.types import AmodalPart, Drawing, VectorPath
@@ -258,9 +259,20 @@ class FitVectorizer:
             if subpaths:
                 fit = stroke_fit(subpaths, origin, part.amodal, w)
                 # Its ends without the hooks into flat cuts' corners, where that draws it better.
-                for chains, at, version_stats in versions[1:]:
+                plain = [v for v in versions[1:] if "sharpened_junctions" not in v[2]]
+                for chains, at, version_stats in plain:
                     if chains and (version_fit := stroke_fit(chains, at, part.amodal, w)) > fit:
                         subpaths, origin, stats, fit = chains, at, version_stats, version_fit
+                # Its junctions moved out to the tips, where that draws it better; only for a
+                # stroke drawn by its centre line anyway: one that the threshold below gives
+                # its exact filled outline keeps it (a solid arrowhead would become a stroke
+                # that paints it less well).
+                if fit >= OPEN_MIN_IOU:
+                    for chains, at, version_stats in versions[1:]:
+                        if "sharpened_junctions" not in version_stats:
+                            continue
+                        if chains and (version_fit := stroke_fit(chains, at, part.amodal, w)) > fit:
+                            subpaths, origin, stats, fit = chains, at, version_stats, version_fit
                 # A very thick stroke's skeleton can miss its ink (spurs at joins, hooks at
                 # round caps): then the ink's own outline, filled, draws it.
                 stats["centre_line_iou"] = round(fit, 4)
@@ -578,7 +590,9 @@ class FitVectorizer:
     def _open_part(self, painted: np.ndarray, w: float, stats: dict) -> list[tuple[list[np.ndarray], np.ndarray, dict]]:
         """The centre lines of an open stroke, ``[(chains, origin, stats)]``; a second version
         follows where one without the hooks into the corners of flat cuts differs (see
-        :func:`_refine_graph`), with its own copy of ``stats``."""
+        :func:`_refine_graph`), and each again with its junctions moved out to where straight
+        legs cross (:func:`semlayer.geometry.skeleton.sharpen_junctions`, stats key
+        ``sharpened_junctions``) where any moves, each with its own copy of ``stats``."""
         margin = CROP_MARGIN
         box = _crop_box(painted, margin)
         if box is None:
@@ -594,6 +608,12 @@ class FitVectorizer:
         graphs = [(plain, stats)]
         if trimmed_stats.get("trimmed_ends"):
             graphs.append((trimmed, trimmed_stats))
+        # Each also with its junctions moved out to where straight legs' lines cross (an
+        # arrow's tip), where any moves.
+        for graph, graph_stats in list(graphs):
+            sharp, moved = sharpen_junctions(graph, distance, w / 2.0)
+            if moved:
+                graphs.append((sharp, dict(graph_stats, sharpened_junctions=moved)))
         versions = []
         for graph, graph_stats in graphs:
             out = []

@@ -6,6 +6,7 @@ points are pixel centres ``(col + 0.5, row + 0.5)`` in ``(x, y)`` float64, y dow
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -523,3 +524,115 @@ def extend_free_end(
     t_edge = ts[k - 1] + frac * step
     t_end = t_edge - half_width
     return p + t * t_end if t_end > 0 else p.copy()
+
+
+SHARPEN_NEAR = 0.75
+SHARPEN_FAR = 2.5
+"""A leg of a junction is read between these arc lengths from it (stroke widths): beyond
+the blob where the strokes meeting there overlap, and near enough to be its last straight
+stretch."""
+SHARPEN_MAX_SHIFT = 1.5
+"""A junction moves at most this far (stroke widths) to where its legs' lines cross."""
+
+
+def sharpen_junctions(graph: SkeletonGraph, distance: np.ndarray, half_width: float) -> tuple[SkeletonGraph, int]:
+    """The graph with each junction where two straight legs meet at an angle (an arrow's
+    tip, where its head's two strokes and its shaft end together) moved out to where the
+    two legs' lines cross, when that point lies ahead of the junction, within
+    ``SHARPEN_MAX_SHIFT`` stroke widths and inside the ink (``distance``, the distance to the
+    outside at pixel centres, at least half of ``half_width`` there). Thinning puts such a
+    junction where the strokes' overlap is widest, short of the tip, and the round caps
+    drawn there leave the tip's ink out. Every edge at a moved junction loses its stretch
+    within ``SHARPEN_NEAR`` stroke widths of it and runs straight to the new position.
+    Returns the graph and the number of junctions moved; callers keep whichever version
+    draws the ink better (the test here is local).
+
+    >>> up = np.stack([np.linspace(20.0, 54.0, 35), np.linspace(20.0, 48.0, 35)], axis=1)
+    >>> down = up * [1.0, -1.0] + [0.0, 96.0]
+    >>> nodes = np.array([[54.0, 48.0], [20.0, 20.0], [20.0, 76.0]])
+    >>> g = SkeletonGraph(nodes, ((1, 0, up), (0, 2, down[::-1])))
+    >>> d = np.full((100, 100), 10.0)
+    >>> sharp, n = sharpen_junctions(g, d, 4.0)
+    >>> n, sharp.nodes[0].round(1).tolist()   # no junction: two legs only
+    (0, [54.0, 48.0])
+    >>> shaft = np.stack([np.linspace(54.0, 10.0, 45), np.full(45, 48.0)], axis=1)
+    >>> nodes3 = np.array([[50.0, 48.0], [20.0, 20.0], [20.0, 76.0], [10.0, 48.0]])
+    >>> bent = lambda leg: np.vstack([leg[:-6], [[50.0, 48.0]]])   # hooked in short of the tip
+    >>> g3 = SkeletonGraph(nodes3, ((1, 0, bent(up)), (0, 2, bent(down)[::-1]), (0, 3, np.vstack([[[50.0, 48.0]], shaft[5:]]))))
+    >>> sharp, n = sharpen_junctions(g3, d, 4.0)
+    >>> n, sharp.nodes[0].round(1).tolist()
+    (1, [54.0, 48.0])
+    """
+    w = 2.0 * half_width
+    deg = graph.degree()
+    nodes = graph.nodes.astype(np.float64).copy()
+    polys = [poly for _, _, poly in graph.edges]
+    moved = 0
+    for v in np.flatnonzero(deg >= 3):
+        ends = []  # (edge, side, anchor, unit direction away from v)
+        for k, (a, b, poly) in enumerate(graph.edges):
+            if a == b:
+                continue
+            for side, node in ((0, a), (1, b)):
+                if node != v:
+                    continue
+                pts = polys[k] if side == 0 else polys[k][::-1]
+                s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(pts, axis=0).T))])
+                ends.append((k, side, pts, s))
+        legs = []
+        for k, side, pts, s in ends:
+            if s[-1] < SHARPEN_FAR * w:
+                continue
+            seg = pts[(s >= SHARPEN_NEAR * w) & (s <= SHARPEN_FAR * w)]
+            if len(seg) < 3:
+                continue
+            d = seg[-1] - seg[0]
+            n = float(np.hypot(*d))
+            if n <= 0:
+                continue
+            d = d / n
+            off = np.abs((seg[:, 0] - seg[0, 0]) * d[1] - (seg[:, 1] - seg[0, 1]) * d[0])
+            if off.max() <= 0.15 * w:
+                legs.append((k, seg[0], d))
+        best = None
+        for i in range(len(legs)):
+            for j in range(i + 1, len(legs)):
+                (ki, pi, di), (kj, pj, dj) = legs[i], legs[j]
+                if ki == kj:
+                    continue
+                cos = float(np.clip(np.dot(di, dj), -1.0, 1.0))
+                if not (math.cos(math.radians(150.0)) < cos < math.cos(math.radians(20.0))):
+                    continue
+                det = di[0] * (-dj[1]) - di[1] * (-dj[0])
+                if abs(det) < 1e-9:
+                    continue
+                r = pj - pi
+                t = (r[0] * (-dj[1]) - r[1] * (-dj[0])) / det
+                u = (di[0] * r[1] - di[1] * r[0]) / det
+                if t >= 0 or u >= 0:
+                    continue
+                p = pi + t * di
+                out = -(di + dj)
+                shift = p - nodes[v]
+                if float(np.dot(shift, out)) <= 0 or float(np.hypot(*shift)) > SHARPEN_MAX_SHIFT * w:
+                    continue
+                if float(_bilinear(distance, p[None, :])[0]) < 0.5 * half_width:
+                    continue
+                size = float(np.hypot(*shift))
+                if size >= 0.1 * w and (best is None or size > best[0]):
+                    best = (size, p)
+        if best is None:
+            continue
+        p = best[1]
+        nodes[v] = p
+        for k, side, pts, s in ends:
+            rest = pts[s >= SHARPEN_NEAR * w]
+            if len(rest) == 0:
+                rest = pts[-1:]
+            new = _densify(np.vstack([p[None, :], rest]), 1.0)
+            polys[k] = new if side == 0 else new[::-1].copy()
+        moved += 1
+    if not moved:
+        return graph, 0
+    edges = tuple((a, b, polys[k]) for k, (a, b, _) in enumerate(graph.edges))
+    return SkeletonGraph(nodes=nodes, edges=edges), moved

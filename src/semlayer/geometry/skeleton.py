@@ -630,6 +630,7 @@ def sharpen_junctions(graph: SkeletonGraph, distance: np.ndarray, half_width: fl
             if len(rest) == 0:
                 rest = pts[-1:]
             new = _densify(np.vstack([p[None, :], rest]), 1.0)
+            new = new[np.r_[True, np.any(np.diff(new, axis=0) != 0, axis=1)]]  # no repeated points
             polys[k] = new if side == 0 else new[::-1].copy()
         moved += 1
     if not moved:

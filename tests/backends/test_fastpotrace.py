@@ -102,3 +102,22 @@ def test_random_noise_masks_give_potracers_curves():
     for size, p in [(8, 0.5), (16, 0.3), (16, 0.5), (16, 0.7), (24, 0.5), (40, 0.5)] * 4:
         mask = rng.random((size, size + 3)) < p
         assert _flat(fastpotrace.trace(mask)) == _flat(potrace.Bitmap(~mask).trace())
+
+
+def test_a_path_whose_curve_optimisation_fails_keeps_its_curve_unoptimised():
+    # The outline of one part of tabler's brand-firebase, read from a 256 px PNG: potracer's
+    # curve optimisation takes the square root of a negative number on it (C's potrace gets
+    # NaN and goes on), and the whole decomposition used to end in that ValueError.
+    from pathlib import Path
+
+    from PIL import Image
+
+    mask = np.asarray(Image.open(Path(__file__).parent / "fixtures" / "opticurve-domain.png").convert("L")) > 127
+    with pytest.raises(ValueError, match="math domain"):
+        potrace.Bitmap(~mask).trace()
+    traced = fastpotrace.trace(mask)
+    assert _flat(traced) == _flat(potrace.Bitmap(~mask).trace(opticurve=False))
+    # Next to a mask that optimises as usual, that one is unchanged.
+    disc = _masks()[0][1]
+    both = fastpotrace.trace_many([disc, mask])
+    assert _flat(both[0]) == _flat(potrace.Bitmap(~disc).trace())

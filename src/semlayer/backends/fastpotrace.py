@@ -80,7 +80,13 @@ def trace_many(masks: list, *, turdsize: int = 2, alphamax: float = 1.0, opttole
     if core is None:  # pragma: no cover - depends on the installed potracer
         import potrace  # type: ignore[import-untyped]
 
-        return [potrace.Bitmap(~m).trace(turdsize=turdsize, alphamax=alphamax, opttolerance=opttolerance) for m in ms]
+        out = []
+        for m in ms:
+            try:
+                out.append(potrace.Bitmap(~m).trace(turdsize=turdsize, alphamax=alphamax, opttolerance=opttolerance))
+            except ValueError:  # see _opticurve below
+                out.append(potrace.Bitmap(~m).trace(turdsize=turdsize, alphamax=alphamax, opticurve=False))
+        return out
     plists = []
     for m in ms:
         if not m.any():
@@ -102,8 +108,15 @@ def trace_many(masks: list, *, turdsize: int = 2, alphamax: float = 1.0, opttole
             if not p.sign:
                 core.reverse(p._curve)
             core._smooth(p._curve, alphamax)
-            core._opticurve(p, opttolerance)
-            p._fcurve = p._ocurve
+            try:
+                core._opticurve(p, opttolerance)
+                p._fcurve = p._ocurve
+            except ValueError:
+                # potracer's curve optimisation takes the square root of ``4 - R / 0.3``
+                # for a run of segments whose relative area R is above 1.2 (C's potrace
+                # gets NaN there and goes on): this path keeps its curve unoptimised, as
+                # potrace leaves it with optimisation off.
+                p._fcurve = p._curve
     return [core.Path(plist) for plist in plists]
 
 

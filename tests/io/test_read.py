@@ -411,3 +411,41 @@ def test_a_big_bitmap_is_box_reduced_before_it_is_read():
     full = resample_bitmap(ring.astype(np.float32), canvas)
     got = resample_bitmap(icon.image, canvas)
     assert np.abs(got - full).mean() < 0.01 and ((got >= 0.5) != (full >= 0.5)).mean() < 0.01
+
+
+def _lit_from_one_side(cov: np.ndarray, darkest: float, ink: float = 0.2) -> np.ndarray:
+    """A scan's brightness: the light falls from 1 at the top left to ``darkest`` at the
+    bottom right, and the ink reflects ``ink`` of it."""
+    h, w = cov.shape
+    yy, xx = np.mgrid[0:h, 0:w]
+    lamp = 1.0 - (1.0 - darkest) * (xx / (w - 1)) * (yy / (h - 1))
+    return lamp * ((1.0 - cov) + ink * cov)
+
+
+def test_uneven_paper_is_evened_out_with_a_warning():
+    yy, xx = np.mgrid[0:128, 0:128]
+    r = np.hypot(yy - 64, xx - 64)
+    cov = ((r > 30) & (r < 40)).astype(np.float64)
+    lum = _lit_from_one_side(cov, 0.5)
+    icon = read_icon(png_bytes((lum * 255).round().astype(np.uint8)))
+    assert any("uneven paper" in w for w in icon.warnings)
+    assert icon.image[120, 120] < 0.05  # the dark corner is paper
+    assert icon.image[64, 100] > 0.9 and icon.image[100, 64] > 0.9  # the ring is ink all round
+    assert np.array_equal(icon.image >= 0.5, cov >= 0.5)
+    # Read as it was before: the dark corner's paper is half way to ink.
+    from semlayer.io.read import even_paper
+
+    assert even_paper(1.0 - lum)[1] == pytest.approx(0.5, abs=0.05)
+
+
+def test_evenly_lit_paper_and_large_solid_ink_are_not_evened():
+    from semlayer.io.read import even_paper
+
+    cov = np.zeros((200, 200))
+    cov[20:180, 20:150] = 1.0  # a solid glyph over half the image
+    cov[60:140, 60:110] = 0.0  # with a white window
+    out, spread = even_paper(cov)
+    assert spread is None and out is cov
+    # Light grey fills are not paper in shadow either.
+    cov[60:140, 60:110] = 0.25
+    assert even_paper(cov)[1] is None

@@ -143,3 +143,44 @@ def test_render_expands_uses_of_symbols_that_skia_cannot_draw():
     ink = render_svg(doc, make_canvas((0, 0, 24, 24), 96)) >= 0.5
     rows, cols = np.nonzero(ink)
     assert (rows.min(), rows.max(), cols.min(), cols.max()) == (32, 63, 32, 63)  # 8 units at 4 px, from (8, 8)
+
+
+def test_grey_ink_is_as_wide_as_its_shade_says():
+    # A bar of grey ink (a pencil, a gradient): its coverage's integral across is 0.7 of its
+    # width; the plateau's level gives the width back.
+    from semlayer.stages.rasterize import stroke_statistics
+
+    cov = np.zeros((80, 80), np.float32)
+    cov[10:70, 30:42] = 0.7
+    width, uniformity = stroke_statistics(cov >= 0.5, cov)
+    assert width == pytest.approx(12.0, abs=0.1) and uniformity > 0.5
+
+
+def _scan_png(svg: bytes, size: int, *, noise: float, blur: float) -> bytes:
+    import io
+
+    from PIL import Image, ImageFilter
+
+    from semlayer.stages.rasterize import render_svg
+
+    cov = render_svg(svg, make_canvas((0.0, 0.0, 24.0, 24.0), size))
+    h, w = cov.shape
+    yy, xx = np.mgrid[0:h, 0:w]
+    lamp = 1.0 - 0.4 * (xx / (w - 1)) * (yy / (h - 1))
+    ink = 0.2 + 0.25 * xx / (w - 1)
+    lum = lamp * ((1.0 - cov) + ink * cov) + np.random.default_rng(0).normal(0.0, noise, cov.shape)
+    im = Image.fromarray((np.clip(lum, 0, 1) * 255).round().astype(np.uint8)).filter(ImageFilter.GaussianBlur(blur))
+    buf = io.BytesIO()
+    im.save(buf, format="JPEG", quality=60)
+    return buf.getvalue()
+
+
+def test_a_noisy_blurred_scan_has_the_stroke_width_and_uniformity_of_line_art():
+    # Noise on the paper and blurred edges: the cross-sections still end (on the paper's
+    # noise level, further behind the edge), grey ink counts at its shade.
+    svg = svg_string(
+        '<rect x="3" y="5" width="18" height="14" rx="2"/>', '<circle cx="12" cy="12" r="3"/>', view_box="0 0 24 24"
+    ).replace(b'stroke-width="6"', b'stroke-width="2"')
+    drawing = rasterize(read_icon(_scan_png(svg, 256, noise=0.03, blur=0.8)))
+    assert drawing.stroke_width == pytest.approx(2 / 24 * 512, rel=0.03)
+    assert drawing.stroke_uniformity > 0.6

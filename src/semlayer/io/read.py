@@ -371,6 +371,12 @@ def bitmap_coverage(rgba: np.ndarray) -> tuple[np.ndarray, list[str]]:
         coverage = 1.0 - coverage
         border = 1.0 - border
         warnings.append("image has a dark background; treated as light ink on dark, inverted")
+    coverage, spread = even_paper(coverage)
+    if spread is not None:
+        border = np.concatenate([coverage[0], coverage[-1], coverage[:, 0], coverage[:, -1]])
+        warnings.append(
+            f"uneven paper (its brightness varies by {100 * spread:.0f} % across the image) evened out"
+        )
     back = float(np.median(border))
     ink = ink_level(coverage, back)
     if ink - back < UNIFORM_RANGE:
@@ -378,6 +384,91 @@ def bitmap_coverage(rgba: np.ndarray) -> tuple[np.ndarray, list[str]]:
     if ink - back < LEVELS_BELOW:
         coverage = np.clip((coverage - back) / (ink - back), 0.0, 1.0)
     return coverage.astype(np.float32), warnings
+
+
+PAPER_BLOCKS = 24
+"""The paper's brightness is sampled in this many blocks along the image's long side."""
+PAPER_ABOVE = 0.05
+"""Blocks whose paper level lies more than this above the fitted surface (in coverage)
+hold no paper: the inside of a thick stroke, a grey fill."""
+PAPER_MISFIT = 0.03
+"""The most the paper blocks kept may lie off the fitted surface (root mean square, in
+coverage): more, and what varies is no lighting but the drawing (a grey face's step)."""
+PAPER_UNEVEN = 0.08
+"""Paper whose fitted brightness varies by less than this across the image is left as it
+is (every clean rendering and most scans: their output does not change)."""
+PAPER_DARKEST = 0.7
+"""Paper darker than this much coverage (30 % bright) anywhere is not evened out (it would
+stretch the noise there into ink): the image is read as it is."""
+
+
+def even_paper(coverage: np.ndarray) -> tuple[np.ndarray, float | None]:
+    """``coverage`` with uneven paper (a scan or a photo lit from one side) evened out, and
+    how much the paper varied (``None`` when it was left as it is).
+
+    The paper's level is the 5th percentile of the coverage in each of about
+    :data:`PAPER_BLOCKS` x :data:`PAPER_BLOCKS` blocks; a quadratic surface is fitted to
+    those levels, again and again without the blocks that lie more than
+    :data:`PAPER_ABOVE` above it (blocks with no paper in them), so that it follows the
+    paper's lower envelope. Light falls on ink and paper alike, so the brightness is divided
+    by the paper's: ``1 - c`` becomes ``(1 - c) / (1 - paper)``. A surface that misses the
+    blocks it kept by more than :data:`PAPER_MISFIT` is no lighting (a large grey face).
+
+    >>> import numpy as np
+    >>> yy, xx = np.mgrid[0:64, 0:64] / 63.0
+    >>> cov = 0.4 * xx * yy                      # paper 100 % to 60 % bright
+    >>> cov[20:44, 30:34] = 1.0                  # a black stroke
+    >>> flat, spread = even_paper(cov)
+    >>> bool(0.35 < spread < 0.45), bool(flat[60, 60] < 0.05), bool(flat[30, 31] > 0.99)
+    (True, True, True)
+    """
+    h, w = coverage.shape
+    size = max(2, -(-max(h, w) // PAPER_BLOCKS))
+    ny, nx = -(-h // size), -(-w // size)
+    padded = np.full((ny * size, nx * size), np.nan, dtype=np.float32)
+    padded[:h, :w] = coverage
+    blocks = padded.reshape(ny, size, nx, size).transpose(0, 2, 1, 3).reshape(ny, nx, size * size)
+    filled = np.count_nonzero(np.isfinite(blocks), axis=-1)
+    blocks = np.where(np.isfinite(blocks), blocks, np.inf)  # sorted past the real values
+    levels = np.take_along_axis(
+        np.sort(blocks, axis=-1), np.maximum(0, (0.05 * filled).astype(np.int64))[..., None], axis=-1
+    )[..., 0].astype(np.float64)
+    levels[filled < max(4, size * size // 4)] = np.nan
+    cy, cx = np.nonzero(np.isfinite(levels))
+    if cy.size < 12:
+        return coverage, None
+    values = levels[cy, cx]
+
+    def basis(y, x):
+        y, x = np.broadcast_arrays(y, x)
+        y = 2.0 * y - 1.0
+        x = 2.0 * x - 1.0
+        return np.stack([np.ones_like(x), x, y, x * x, x * y, y * y], axis=-1)
+
+    design = basis((cy + 0.5) * size / h, (cx + 0.5) * size / w)
+    keep = np.ones(values.size, dtype=bool)
+    for _ in range(8):
+        if np.count_nonzero(keep) < 12:
+            return coverage, None
+        coef, *_ = np.linalg.lstsq(design[keep], values[keep], rcond=None)
+        fitted = design @ coef
+        new_keep = values <= fitted + PAPER_ABOVE
+        if np.array_equal(new_keep, keep):
+            break
+        keep = new_keep
+    # Light varies smoothly: where the surface does not follow the paper it kept (a large
+    # grey face inside black strokes, whose edge is a step), it is no lighting.
+    misfit = values[keep] - fitted[keep]
+    if float(np.sqrt(np.mean(misfit * misfit))) > PAPER_MISFIT:
+        return coverage, None
+    yy = (np.arange(h, dtype=np.float64) + 0.5) / h
+    xx = (np.arange(w, dtype=np.float64) + 0.5) / w
+    paper = np.clip(basis(yy[:, None], xx[None, :]) @ coef, 0.0, 1.0)
+    spread = float(paper.max() - paper.min())
+    if spread < PAPER_UNEVEN or float(paper.max()) > PAPER_DARKEST:
+        return coverage, None
+    bright = (1.0 - coverage) / (1.0 - paper)
+    return np.clip(1.0 - bright, 0.0, 1.0).astype(np.float32), spread
 
 
 def ink_level(coverage: np.ndarray, back: float = 0.0) -> float:

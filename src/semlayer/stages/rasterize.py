@@ -125,9 +125,46 @@ UPSAMPLED_RAMP = 1.5
 interpolation spreads each edge over about two of them (a 48 px icon: 16 canvas pixels)."""
 
 
+BLURRED_BELOW = 0.8
+"""Where fewer of the sampled edges than this share reach the paper within ``ramp`` px
+behind them, the edges are blurred: :func:`stroke_statistics` looks twice as far behind, at
+most :data:`RAMP_WIDENINGS` times (a clean rendering's edges all reach it at once)."""
+RAMP_WIDENINGS = 2
+PAPER = 0.02
+"""Coverage below which a cross-section has reached the paper (:func:`stroke_statistics`);
+a noisy bitmap's is the noise on its paper (:func:`paper_level`)."""
+PLATEAU = 3.0
+"""Pixels of a cross-section's core within :data:`PLATEAU_LEVEL` of its peak that make the
+peak the ink's shade (grey ink): the cross-section's width is its area over that shade.
+Three of the source's pixels for an upsampled bitmap."""
+PLATEAU_LEVEL = 0.9
+
+
 UNIFORM_BAND = 0.2
 """Cross-sections within this share of the median width count as strokes of that width
 (:func:`stroke_statistics`' uniformity)."""
+
+
+def paper_level(coverage: np.ndarray, ink: np.ndarray, ramp: float) -> float:
+    """The coverage that counts as paper in a bitmap: :data:`PAPER`, or the 99th percentile
+    of the coverage farther than ``ramp + 2`` px from ink where that is more (the noise of
+    a scan or a JPEG; a clean rendering's paper is 0).
+
+    >>> import numpy as np
+    >>> ink = np.zeros((64, 64), bool); ink[20:40, 30:36] = True
+    >>> round(paper_level(ink.astype(np.float32), ink, 3.0), 2)
+    0.02
+    >>> noisy = np.clip(ink + np.random.default_rng(0).normal(0, 0.02, ink.shape), 0, 1)
+    >>> bool(0.03 < paper_level(noisy, ink, 3.0) < 0.06)
+    True
+    """
+    from scipy import ndimage
+
+    near = ndimage.binary_dilation(ink, iterations=int(np.ceil(ramp)) + 2)
+    far = coverage[~near]
+    if far.size < 100:
+        return PAPER
+    return float(max(PAPER, np.percentile(far, 99)))
 
 
 def estimate_stroke_width(
@@ -144,7 +181,13 @@ def estimate_stroke_width(
 
 
 def stroke_statistics(
-    ink: np.ndarray, coverage: np.ndarray | None = None, *, samples: int = 300, ramp: float = EDGE_RAMP
+    ink: np.ndarray,
+    coverage: np.ndarray | None = None,
+    *,
+    samples: int = 300,
+    ramp: float = EDGE_RAMP,
+    plateau: float = PLATEAU,
+    paper: float = PAPER,
 ) -> tuple[float, float]:
     """``(width, uniformity)``: the typical stroke width of a line drawing, in pixels
     (sub-pixel accurate), and the share of the cross-sections sampled along its edges that
@@ -154,7 +197,8 @@ def stroke_statistics(
     From points spread along the ink's edges (the 0.5 level of the coverage), the
     anti-aliased coverage is integrated along the edge normal across the stroke until the
     other side is reached: for an area-sampled rendering that integral is the stroke's
-    width (and it stays so for a blurred one). The paper must be reached within ``ramp`` px
+    width (and it stays so for a blurred one); for grey ink, whose core is a plateau at
+    least ``plateau`` px wide below full ink, it is divided by the plateau's level. The paper must be reached within ``ramp`` px
     behind the edge (:data:`EDGE_RAMP`; more for an upsampled bitmap, whose edges are blurred). The median over the samples is returned; cross-sections that do not end within
     80 px (solid blobs) are left out, and junctions and caps are outvoted. A drawing with
     no cross-section that ends (a solid glyph: no strokes at all) gets
@@ -195,13 +239,19 @@ def stroke_statistics(
     probe = bilinear(cov, xy[:, 0] + 0.75 * normal[:, 0], xy[:, 1] + 0.75 * normal[:, 1])
     normal[probe < 0.5] *= -1.0
     step = 0.25
-    ts = np.arange(-float(ramp), 80.0 + 1e-9, step)
-    qx = xy[:, 0:1] + ts[None, :] * normal[:, 0:1]
-    qy = xy[:, 1:2] + ts[None, :] * normal[:, 1:2]
-    vals = bilinear(cov, qx, qy)
-    start = int(np.searchsorted(ts, 0.0))
-    low = vals < 0.02
-    before = low[:, :start][:, ::-1]
+    for _ in range(1 + RAMP_WIDENINGS):
+        ts = np.arange(-float(ramp), 80.0 + 1e-9, step)
+        qx = xy[:, 0:1] + ts[None, :] * normal[:, 0:1]
+        qy = xy[:, 1:2] + ts[None, :] * normal[:, 1:2]
+        vals = bilinear(cov, qx, qy)
+        start = int(np.searchsorted(ts, 0.0))
+        low = vals < paper
+        before = low[:, :start][:, ::-1]
+        # Edges blurred more than ``ramp`` (a scan, a photo): most never reach the paper
+        # behind them in time. Look twice as far behind.
+        if np.count_nonzero(before.any(axis=1)) >= BLURRED_BELOW * len(before):
+            break
+        ramp = 2.0 * float(ramp)
     after = low[:, start + 2 :]
     ok = before.any(axis=1) & after.any(axis=1)
     if not ok.any():
@@ -210,7 +260,19 @@ def stroke_statistics(
     ri = start + 2 + after.argmax(axis=1)
     idx = np.arange(ts.size)[None, :]
     inside = (idx >= li[:, None]) & (idx <= ri[:, None])
-    widths = (vals * inside).sum(axis=1) * step
+    section = vals * inside
+    widths = section.sum(axis=1) * step
+    # Grey ink (a scan's pencil, a gradient): a cross-section whose core is a plateau at
+    # least ``plateau`` px wide is as wide as its area divided by the plateau's level. A
+    # narrower peak below full ink is a stroke thinner than a pixel of the source, or one
+    # on the slant, whose coverage is its geometry, not its shade.
+    peak = section.max(axis=1)
+    in_core = section >= PLATEAU_LEVEL * peak[:, None]
+    core = np.count_nonzero(in_core, axis=1) * step
+    grey = (core >= plateau) & (peak < 1.0) & (peak > 0.0)
+    if grey.any():  # the plateau's level: its median (a noisy plateau's peak is its noise)
+        level = np.nanmedian(np.where(in_core[grey], section[grey], np.nan), axis=1)
+        widths[grey] /= level
     width = float(np.median(widths[ok]))
     uniformity = float(np.count_nonzero(np.abs(widths[ok] - width) < UNIFORM_BAND * width)) / len(ok)
     return width, uniformity
@@ -255,10 +317,13 @@ def rasterize(source: SourceIcon, *, config: RasterConfig | None = None) -> Draw
     ):
         width = source.stroke_width_user / canvas.scale
     else:  # none declared, or one no drawing has (a stroke-width of 1e9): measured
-        ramp = EDGE_RAMP
+        ramp, plateau, paper = EDGE_RAMP, PLATEAU, PAPER
         if source.kind != "svg" and source.image is not None:  # upsampled: blurred edges
-            ramp = max(EDGE_RAMP, UPSAMPLED_RAMP * max(canvas.width, canvas.height) / max(source.image.shape))
-        width, uniformity = stroke_statistics(ink, coverage, ramp=ramp)
+            upsampled = max(canvas.width, canvas.height) / max(source.image.shape)
+            ramp = max(EDGE_RAMP, UPSAMPLED_RAMP * upsampled)
+            plateau = max(PLATEAU, PLATEAU * upsampled)
+            paper = paper_level(coverage, ink, ramp)
+        width, uniformity = stroke_statistics(ink, coverage, ramp=ramp, plateau=plateau, paper=paper)
     width = max(width, 1.0)
     return Drawing(
         coverage=coverage,

@@ -184,3 +184,24 @@ def test_a_noisy_blurred_scan_has_the_stroke_width_and_uniformity_of_line_art():
     drawing = rasterize(read_icon(_scan_png(svg, 256, noise=0.03, blur=0.8)))
     assert drawing.stroke_width == pytest.approx(2 / 24 * 512, rel=0.03)
     assert drawing.stroke_uniformity > 0.6
+
+
+def test_grey_paint_behind_edges_is_not_taken_for_blur(monkeypatch):
+    # A duotone icon: black strokes round a 20 % grey face. The face's side of each stroke
+    # never reaches the paper, whatever the ramp; looking further behind changes nothing
+    # then, and the cross-sections are those of the plain ramp.
+    import semlayer.stages.rasterize as rasterize_module
+
+    cov = np.zeros((200, 200), np.float32)
+    cov[40:160, 40:160] = 0.2
+    cov[48:120, 48:120] = 0.0  # paper 8 px behind the top and left strokes' inner edges
+    for a, b in ((30, 40), (160, 170)):
+        cov[a:b, 30:170] = 1.0
+        cov[30:170, a:b] = 1.0
+    ink = cov >= 0.5
+    widened = rasterize_module.stroke_statistics(ink, cov)
+    monkeypatch.setattr(rasterize_module, "RAMP_WIDENINGS", 0)
+    plain = rasterize_module.stroke_statistics(ink, cov)
+    assert widened == plain
+    # (From a wider ramp on, a share of them do end behind the edges.)
+    assert rasterize_module.stroke_statistics(ink, cov, ramp=12.0) != plain

@@ -133,6 +133,11 @@ RAMP_WIDENINGS = 2
 PAPER = 0.02
 """Coverage below which a cross-section has reached the paper (:func:`stroke_statistics`);
 a noisy bitmap's is the noise on its paper (:func:`paper_level`)."""
+PAPER_NOISE = 3.0
+"""Standard deviations of a bitmap's paper noise above its median that still count as
+paper (:func:`paper_level`; about its 99.9th percentile)."""
+NOISE_AT_MOST = 0.05
+"""A deviation of the paper's coverage above this is no noise but grey paint on it."""
 PLATEAU = 3.0
 """Pixels of a cross-section's core within :data:`PLATEAU_LEVEL` of its peak that make the
 peak the ink's shade (grey ink): the cross-section's width is its area over that shade.
@@ -146,17 +151,24 @@ UNIFORM_BAND = 0.2
 
 
 def paper_level(coverage: np.ndarray, ink: np.ndarray, ramp: float) -> float:
-    """The coverage that counts as paper in a bitmap: :data:`PAPER`, or the 99th percentile
-    of the coverage farther than ``ramp + 2`` px from ink where that is more (the noise of
-    a scan or a JPEG; a clean rendering's paper is 0).
+    """The coverage that counts as paper in a bitmap: :data:`PAPER`, or the noise on its
+    paper where that is more (a scan, a JPEG). Of the coverage farther than ``ramp + 2`` px
+    from ink: its median plus :data:`PAPER_NOISE` times the noise's standard deviation, read
+    as the 84th percentile's height over the median (the paper's noise is clipped at 0
+    below, not above). A median that is not paper (over :data:`PAPER`) or a deviation over
+    :data:`NOISE_AT_MOST` (not noise: a duotone icon's 20 % grey faces) leaves
+    :data:`PAPER`, as on a clean rendering.
 
     >>> import numpy as np
     >>> ink = np.zeros((64, 64), bool); ink[20:40, 30:36] = True
     >>> round(paper_level(ink.astype(np.float32), ink, 3.0), 2)
     0.02
     >>> noisy = np.clip(ink + np.random.default_rng(0).normal(0, 0.02, ink.shape), 0, 1)
-    >>> bool(0.03 < paper_level(noisy, ink, 3.0) < 0.06)
+    >>> bool(0.04 < paper_level(noisy, ink, 3.0) < 0.08)
     True
+    >>> grey = ink.astype(np.float32); grey[:, :20] = 0.2    # a duotone face
+    >>> round(paper_level(grey, ink, 3.0), 2)
+    0.02
     """
     from scipy import ndimage
 
@@ -164,7 +176,11 @@ def paper_level(coverage: np.ndarray, ink: np.ndarray, ramp: float) -> float:
     far = coverage[~near]
     if far.size < 100:
         return PAPER
-    return float(max(PAPER, np.percentile(far, 99)))
+    median = float(np.median(far))
+    deviation = float(np.percentile(far, 84.13)) - median
+    if median >= PAPER or deviation > NOISE_AT_MOST:
+        return PAPER
+    return max(PAPER, median + PAPER_NOISE * deviation)
 
 
 def estimate_stroke_width(
@@ -239,19 +255,27 @@ def stroke_statistics(
     probe = bilinear(cov, xy[:, 0] + 0.75 * normal[:, 0], xy[:, 1] + 0.75 * normal[:, 1])
     normal[probe < 0.5] *= -1.0
     step = 0.25
-    for _ in range(1 + RAMP_WIDENINGS):
-        ts = np.arange(-float(ramp), 80.0 + 1e-9, step)
+
+    def sections(behind: float):
+        ts = np.arange(-float(behind), 80.0 + 1e-9, step)
         qx = xy[:, 0:1] + ts[None, :] * normal[:, 0:1]
         qy = xy[:, 1:2] + ts[None, :] * normal[:, 1:2]
         vals = bilinear(cov, qx, qy)
         start = int(np.searchsorted(ts, 0.0))
         low = vals < paper
-        before = low[:, :start][:, ::-1]
-        # Edges blurred more than ``ramp`` (a scan, a photo): most never reach the paper
-        # behind them in time. Look twice as far behind.
+        return ts, vals, start, low, low[:, :start][:, ::-1]
+
+    ts, vals, start, low, before = sections(ramp)
+    # Edges blurred more than ``ramp`` (a scan, a photo): most never reach the paper behind
+    # them in time. Look twice as far behind, and four times; where that does not help
+    # either (grey paint behind the edges, not blur), the cross-sections stay as they were.
+    for widening in range(1, RAMP_WIDENINGS + 1):
         if np.count_nonzero(before.any(axis=1)) >= BLURRED_BELOW * len(before):
             break
-        ramp = 2.0 * float(ramp)
+        wider = sections(ramp * 2.0**widening)
+        if np.count_nonzero(wider[4].any(axis=1)) >= BLURRED_BELOW * len(before):
+            ts, vals, start, low, before = wider
+            break
     after = low[:, start + 2 :]
     ok = before.any(axis=1) & after.any(axis=1)
     if not ok.any():

@@ -424,19 +424,14 @@ def even_paper(coverage: np.ndarray) -> tuple[np.ndarray, float | None]:
     """
     h, w = coverage.shape
     size = max(2, -(-max(h, w) // PAPER_BLOCKS))
-    ny, nx = -(-h // size), -(-w // size)
-    padded = np.full((ny * size, nx * size), np.nan, dtype=np.float32)
-    padded[:h, :w] = coverage
-    blocks = padded.reshape(ny, size, nx, size).transpose(0, 2, 1, 3).reshape(ny, nx, size * size)
-    filled = np.count_nonzero(np.isfinite(blocks), axis=-1)
-    blocks = np.where(np.isfinite(blocks), blocks, np.inf)  # sorted past the real values
-    levels = np.take_along_axis(
-        np.sort(blocks, axis=-1), np.maximum(0, (0.05 * filled).astype(np.int64))[..., None], axis=-1
-    )[..., 0].astype(np.float64)
-    levels[filled < max(4, size * size // 4)] = np.nan
-    cy, cx = np.nonzero(np.isfinite(levels))
-    if cy.size < 12:
+    ny, nx = h // size, w // size  # whole blocks; the fit reaches the last rows and columns
+    if ny * nx < 12:
         return coverage, None
+    blocks = coverage[: ny * size, : nx * size].reshape(ny, size, nx, size).transpose(0, 2, 1, 3)
+    blocks = blocks.reshape(ny, nx, size * size)
+    k = int(0.05 * size * size)
+    levels = np.partition(blocks, k, axis=-1)[..., k].astype(np.float64)
+    cy, cx = np.mgrid[0:ny, 0:nx].reshape(2, -1)
     values = levels[cy, cx]
 
     def basis(y, x):
@@ -461,12 +456,17 @@ def even_paper(coverage: np.ndarray) -> tuple[np.ndarray, float | None]:
     misfit = values[keep] - fitted[keep]
     if float(np.sqrt(np.mean(misfit * misfit))) > PAPER_MISFIT:
         return coverage, None
-    yy = (np.arange(h, dtype=np.float64) + 0.5) / h
-    xx = (np.arange(w, dtype=np.float64) + 0.5) / w
-    paper = np.clip(basis(yy[:, None], xx[None, :]) @ coef, 0.0, 1.0)
-    spread = float(paper.max() - paper.min())
-    if spread < PAPER_UNEVEN or float(paper.max()) > PAPER_DARKEST:
+    def surface(y, x):  # the fitted quadratic at rows y and columns x (in [0, 1])
+        y, x = 2.0 * y - 1.0, 2.0 * x - 1.0
+        c0, c1, c2, c3, c4, c5 = coef
+        rows = c0 + c2 * y + c5 * y * y
+        return np.clip(rows[:, None] + (c1 * x + c3 * x * x)[None, :] + c4 * y[:, None] * x[None, :], 0.0, 1.0)
+
+    coarse = surface(np.linspace(0.0, 1.0, 33), np.linspace(0.0, 1.0, 33))
+    spread = float(coarse.max() - coarse.min())
+    if spread < PAPER_UNEVEN or float(coarse.max()) > PAPER_DARKEST:
         return coverage, None
+    paper = surface((np.arange(h) + 0.5) / h, (np.arange(w) + 0.5) / w)
     bright = (1.0 - coverage) / (1.0 - paper)
     return np.clip(1.0 - bright, 0.0, 1.0).astype(np.float32), spread
 

@@ -153,7 +153,7 @@ UNIFORM_BAND = 0.2
 def paper_level(coverage: np.ndarray, ink: np.ndarray, ramp: float) -> float:
     """The coverage that counts as paper in a bitmap: :data:`PAPER`, or the noise on its
     paper where that is more (a scan, a JPEG). Of the coverage farther than ``ramp + 2`` px
-    from ink: its median plus :data:`PAPER_NOISE` times the noise's standard deviation, read
+    from ink (along rows and columns): its median plus :data:`PAPER_NOISE` times the noise's standard deviation, read
     as the 84th percentile's height over the median (the paper's noise is clipped at 0
     below, not above). A median that is not paper (over :data:`PAPER`) or a deviation over
     :data:`NOISE_AT_MOST` (not noise: a duotone icon's 20 % grey faces) leaves
@@ -172,7 +172,8 @@ def paper_level(coverage: np.ndarray, ink: np.ndarray, ramp: float) -> float:
     """
     from scipy import ndimage
 
-    near = ndimage.binary_dilation(ink, iterations=int(np.ceil(ramp)) + 2)
+    reach = int(np.ceil(ramp)) + 2
+    near = ndimage.maximum_filter(ink, size=2 * reach + 1)
     far = coverage[~near]
     if far.size < 100:
         return PAPER

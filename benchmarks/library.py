@@ -99,6 +99,31 @@ def _one(task: tuple) -> dict:
     return {"name": name, "fidelity": fidelity, "parts": len(icon.layers), "filled": filled, "seconds": seconds}
 
 
+def sample_icons(icons_json: str, limit: int, seed: int) -> list[tuple[str, str]]:
+    """``(name, svg)`` of a random sample of ``limit`` icons of an Iconify ``icons.json``
+    (all of them for 0), sorted by name: each icon's body in an SVG document of its view box."""
+    data = json.load(open(icons_json, encoding="utf-8"))
+    width, height = data.get("width", 16), data.get("height", 16)
+    names = sorted(data["icons"])
+    if limit:
+        random.Random(seed).shuffle(names)
+        names = sorted(names[:limit])
+    out = []
+    for name in names:
+        icon = data["icons"][name]
+        view = f'{icon.get("left", 0)} {icon.get("top", 0)} {icon.get("width", width)} {icon.get("height", height)}'
+        out.append((name, f'<svg xmlns="http://www.w3.org/2000/svg" viewBox="{view}">{icon["body"]}</svg>'))
+    return out
+
+
+def map_jobs(fn, tasks: list, jobs: int, *, chunksize: int) -> list:
+    """``[fn(t) for t in tasks]``, in ``jobs`` processes when that is more than one."""
+    if jobs > 1:
+        with ProcessPoolExecutor(jobs) as ex:
+            return list(ex.map(fn, tasks, chunksize=chunksize))
+    return [fn(t) for t in tasks]
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("icons_json", help="an Iconify icons.json")
@@ -108,22 +133,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--worst", type=int, default=10)
     ap.add_argument("--png", type=int, default=0, metavar="PX", help="feed each icon as a PNG of this size (0: the SVG)")
     args = ap.parse_args(argv)
-    data = json.load(open(args.icons_json, encoding="utf-8"))
-    width, height = data.get("width", 16), data.get("height", 16)
-    names = sorted(data["icons"])
-    if args.limit:
-        random.Random(args.seed).shuffle(names)
-        names = sorted(names[: args.limit])
-    tasks = []
-    for name in names:
-        icon = data["icons"][name]
-        view = f'{icon.get("left", 0)} {icon.get("top", 0)} {icon.get("width", width)} {icon.get("height", height)}'
-        tasks.append((name, f'<svg xmlns="http://www.w3.org/2000/svg" viewBox="{view}">{icon["body"]}</svg>', args.png))
-    if args.jobs > 1:
-        with ProcessPoolExecutor(args.jobs) as ex:
-            rows = list(ex.map(_one, tasks, chunksize=4))
-    else:
-        rows = [_one(t) for t in tasks]
+    tasks = [(name, svg, args.png) for name, svg in sample_icons(args.icons_json, args.limit, args.seed)]
+    rows = map_jobs(_one, tasks, args.jobs, chunksize=4)
     ok = [r for r in rows if "fidelity" in r]
     failed = [r for r in rows if "error" in r]
     fid = [r["fidelity"] for r in ok]

@@ -26,14 +26,16 @@ from __future__ import annotations
 
 import argparse
 import io
-import json
-import random
 import re
 import statistics
 import sys
-from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
 
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from library import _png_of as png_of  # noqa: E402  (the clean PNG, as library.py --png makes it)
+from library import map_jobs, sample_icons  # noqa: E402
 
 NOT_LINE_ART = "does not look like line art"
 
@@ -57,17 +59,6 @@ def scan_of(svg: bytes, view_box, px: int, *, light: float, ink: tuple[float, fl
         im = im.filter(ImageFilter.GaussianBlur(blur))
     buf = io.BytesIO()
     im.save(buf, format="JPEG", quality=quality)
-    return buf.getvalue()
-
-
-def clean_png_of(svg: bytes, view_box, px: int) -> bytes:
-    from PIL import Image
-
-    from semlayer.stages.rasterize import make_canvas, render_svg
-
-    cov = render_svg(svg, make_canvas(view_box, px))
-    buf = io.BytesIO()
-    Image.fromarray((255 - 255 * cov).round().astype(np.uint8)).save(buf, format="PNG")
     return buf.getvalue()
 
 
@@ -105,7 +96,7 @@ def _one(task: tuple) -> dict:
     want = svg_coverage(data, make_canvas(view_box, 512))[0] >= 0.5
     declared = _declared_width(svg)
     declared_px = declared * 512.0 / max(view_box[2], view_box[3]) if declared else None
-    clean = _run(clean_png_of(data, view_box, px), want, declared_px)
+    clean = _run(png_of(data, view_box, px), want, declared_px)
     scan = _run(scan_of(data, view_box, px, seed=seed, **options), want, declared_px)
     return {"name": name, "clean": clean, "scan": scan}
 
@@ -139,25 +130,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--quality", type=int, default=60)
     ap.add_argument("--worst", type=int, default=5)
     args = ap.parse_args(argv)
-    data = json.load(open(args.icons_json, encoding="utf-8"))
-    width, height = data.get("width", 16), data.get("height", 16)
-    names = sorted(data["icons"])
-    if args.limit:
-        random.Random(args.seed).shuffle(names)
-        names = sorted(names[: args.limit])
     options = {"light": args.light, "ink": tuple(args.ink), "noise": args.noise, "blur": args.blur,
                "quality": args.quality}
-    tasks = []
-    for k, name in enumerate(names):
-        icon = data["icons"][name]
-        view = f'{icon.get("left", 0)} {icon.get("top", 0)} {icon.get("width", width)} {icon.get("height", height)}'
-        svg = f'<svg xmlns="http://www.w3.org/2000/svg" viewBox="{view}">{icon["body"]}</svg>'
-        tasks.append((name, svg, args.px, options, args.seed * 100003 + k))
-    if args.jobs > 1:
-        with ProcessPoolExecutor(args.jobs) as ex:
-            rows = list(ex.map(_one, tasks, chunksize=2))
-    else:
-        rows = [_one(t) for t in tasks]
+    icons = sample_icons(args.icons_json, args.limit, args.seed)
+    tasks = [(name, svg, args.px, options, args.seed * 100003 + k) for k, (name, svg) in enumerate(icons)]
+    rows = map_jobs(_one, tasks, args.jobs, chunksize=2)
     print(_summary(rows, "clean"))
     print(_summary(rows, "scan"))
     both = [r for r in rows if "fidelity" in r["clean"] and "fidelity" in r["scan"]]

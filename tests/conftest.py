@@ -66,6 +66,17 @@ def benchmark_script():
     return load
 
 
+def iconify_set(folder, bodies: dict[str, str], size: int = 24):
+    """An Iconify ``icons.json`` in ``folder`` holding ``bodies`` (name -> SVG body) on a
+    ``size``-unit square; returns its path."""
+    import json
+    from pathlib import Path
+
+    path = Path(folder) / "icons.json"
+    path.write_text(json.dumps({"width": size, "height": size, "icons": {k: {"body": v} for k, v in bodies.items()}}))
+    return path
+
+
 def load_benchmark(name: str):
     """The module of ``benchmarks/<name>.py`` (the folder is not a package)."""
     import importlib.util

@@ -1,28 +1,21 @@
 """``benchmarks/library.py`` on a two-icon Iconify set: its fidelity and layer tallies."""
 
-import json
 import re
 from pathlib import Path
 
-from tests.conftest import load_benchmark
+from tests.conftest import iconify_set, load_benchmark
 
 ROOT = Path(__file__).resolve().parent.parent
 
 
 def test_a_line_icon_and_a_solid_glyph_are_tallied(tmp_path, capsys):
-    icons = {
-        "width": 24,
-        "height": 24,
-        "icons": {
-            # a stroked ring and a square beside it: line art, drawn by strokes
-            "ring": {"body": '<g fill="none" stroke="currentColor" stroke-width="2"><circle cx="8" cy="12" r="5"/>'
-                     '<rect x="14" y="7" width="7" height="10"/></g>'},
-            # a solid bar thicker than any stroke: an all-ink part, drawn by its filled outline
-            "bar": {"body": '<path fill="currentColor" d="M3 10h18v4H3z"/>'},
-        },
-    }
-    path = tmp_path / "icons.json"
-    path.write_text(json.dumps(icons))
+    path = iconify_set(tmp_path, {
+        # a stroked ring and a square beside it: line art, drawn by strokes
+        "ring": '<g fill="none" stroke="currentColor" stroke-width="2"><circle cx="8" cy="12" r="5"/>'
+                '<rect x="14" y="7" width="7" height="10"/></g>',
+        # a solid bar thicker than any stroke: an all-ink part, drawn by its filled outline
+        "bar": '<path fill="currentColor" d="M3 10h18v4H3z"/>',
+    })
     assert load_benchmark("library").main([str(path), "--jobs", "1"]) == 0
     out = capsys.readouterr().out
     assert "2 icons, 0 failed" in out

@@ -1,24 +1,17 @@
 """``benchmarks/scans.py`` on a two-icon Iconify set: a scan reads like the clean bitmap."""
 
-import json
 import re
 
-from tests.conftest import load_benchmark
+from tests.conftest import iconify_set, load_benchmark
 
 
 def test_scans_of_two_line_icons_read_like_their_clean_bitmaps(tmp_path, capsys):
-    icons = {
-        "width": 24,
-        "height": 24,
-        "icons": {
-            "ring": {"body": '<g fill="none" stroke="currentColor" stroke-width="2"><circle cx="8" cy="12" r="5"/>'
-                     '<rect x="14" y="7" width="7" height="10"/></g>'},
-            "box": {"body": '<g fill="none" stroke="currentColor" stroke-width="2"><rect x="3" y="3" width="18" '
-                    'height="18" rx="2"/><path d="M3 9h18"/></g>'},
-        },
-    }
-    path = tmp_path / "icons.json"
-    path.write_text(json.dumps(icons))
+    path = iconify_set(tmp_path, {
+        "ring": '<g fill="none" stroke="currentColor" stroke-width="2"><circle cx="8" cy="12" r="5"/>'
+                '<rect x="14" y="7" width="7" height="10"/></g>',
+        "box": '<g fill="none" stroke="currentColor" stroke-width="2"><rect x="3" y="3" width="18" '
+               'height="18" rx="2"/><path d="M3 9h18"/></g>',
+    })
     assert load_benchmark("scans").main([str(path), "--jobs", "1", "--limit", "0"]) == 0
     out = capsys.readouterr().out
     clean, scan = (re.search(rf"^{key}: (.*)$", out, re.M).group(1) for key in ("clean", "scan"))

@@ -41,6 +41,17 @@ def _png_of(data: bytes, view_box: tuple[float, float, float, float], size: int)
     return buf.getvalue()
 
 
+def png_frame(view_box: tuple[float, float, float, float], size: int) -> tuple[float, float, float, float]:
+    """The user-unit frame that :func:`_png_of`'s whole pixels span: a little more than the
+    view box where its sides are not in whole proportion (20 x 21 units at 173 px are 165 x
+    173 pixels, 164.8 in proportion). Compared with a PNG input's output, the icon is drawn
+    in that frame, as the PNG holds it."""
+    from semlayer.stages.rasterize import make_canvas
+
+    grid = make_canvas(view_box, size)
+    return (view_box[0], view_box[1], grid.width * grid.scale, grid.height * grid.scale)
+
+
 def _settled(data: bytes, view_box: tuple[float, float, float, float]) -> bytes:
     """``data`` with its SMIL animations applied as they end (unchanged without any, or
     where they end on an empty drawing; where the document draws nothing either, the
@@ -90,7 +101,8 @@ def _one(task: tuple) -> dict:
     # The output against the icon's own drawing at 512 px (a PNG's output is in its pixel
     # units: its canvas is fitted to the same square).
     out = render_svg(icon.to_svg().encode(), make_canvas(icon.canvas.view_box, 512)) >= 0.5
-    want = svg_coverage(black, make_canvas(view_box, 512))[0] >= 0.5  # coloured icons as the reader reads them
+    frame = png_frame(view_box, png) if png else view_box
+    want = svg_coverage(black, make_canvas(frame, 512))[0] >= 0.5  # coloured icons as the reader reads them
     if out.shape != want.shape:
         return {"name": name, "error": f"output canvas {out.shape} against {want.shape}"}
     union = int((out | want).sum())

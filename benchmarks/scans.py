@@ -35,7 +35,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from library import _png_of as png_of  # noqa: E402  (the clean PNG, as library.py --png makes it)
-from library import map_jobs, sample_icons  # noqa: E402
+from library import map_jobs, png_frame, sample_icons  # noqa: E402
 
 NOT_LINE_ART = "does not look like line art"
 
@@ -93,7 +93,7 @@ def _one(task: tuple) -> dict:
 
     view_box = tuple(float(v) for v in svg.split('viewBox="', 1)[1].split('"', 1)[0].split())
     data = svg.replace("currentColor", "#000").encode()
-    want = svg_coverage(data, make_canvas(view_box, 512))[0] >= 0.5
+    want = svg_coverage(data, make_canvas(png_frame(view_box, px), 512))[0] >= 0.5
     declared = _declared_width(svg)
     declared_px = declared * 512.0 / max(view_box[2], view_box[3]) if declared else None
     clean = _run(png_of(data, view_box, px), want, declared_px)

@@ -23,3 +23,17 @@ def test_a_line_icon_and_a_solid_glyph_are_tallied(tmp_path, capsys):
     assert layers >= 3 and 1 <= filled < layers
     fidelity = float(re.search(r"fidelity mean ([0-9.]+)", out).group(1))
     assert fidelity > 0.9
+
+
+def test_a_png_whose_pixels_are_not_in_the_view_box_proportion(tmp_path, capsys):
+    """20 x 21 units at 173 px is a 165 x 173 PNG (164.8 wide in proportion): the icon is
+    compared in the PNG's own frame, not failed for a canvas a pixel wider."""
+    import json
+
+    path = tmp_path / "icons.json"
+    ring = '<circle cx="10" cy="10.5" r="6" fill="none" stroke="currentColor" stroke-width="2"/>'
+    path.write_text(json.dumps({"width": 20, "height": 20, "icons": {"ring": {"body": ring, "height": 21}}}))
+    assert load_benchmark("library").main([str(path), "--jobs", "1", "--png", "173"]) == 0
+    out = capsys.readouterr().out
+    assert "1 icons, 0 failed" in out
+    assert float(re.search(r"fidelity mean ([0-9.]+)", out).group(1)) > 0.9

@@ -1020,7 +1020,12 @@ class ClassicalCompleter:
         if not inside:
             return None
         under = np.isin(part_map, inside)
-        allowed = erode(under, w / 2.0) | mine | shape_mask
+        # A pocket's pixel may be taken where the stroke round it stays in what may be
+        # painted: the upper parts, the part's own ink and its own painted area. (Taking
+        # the own stroke's outer half as it is let a chord across a notch of the outline
+        # paint the background in the notch: a house's shoulders beside its roof.)
+        paintable = under | mine | dilate(shape_mask, w / 2.0)
+        allowed = erode(paintable, w / 2.0) | shape_mask
         tight = erode(under | mine, w / 2.0) | shape_mask
         n = len(ring)
         pockets = []  # (a, b, idx, "chord" | "traced" | None)

@@ -274,6 +274,72 @@ def _piece_rings(drawing, piece, vectorizer, fit):
     return reused if reused is not None else fit.ink_rings(drawing, piece)
 
 
+STUB_SLACK = 0.75
+"""A straight stub's centre line keeps this many pixels less than half a stroke width from
+the paper (as :data:`semlayer.backends.vectorize.THIN_COVER_SLACK` lets a ring stray)."""
+STUB_MAX_AREA = 2.0
+"""Pieces of at most this many ``w**2`` pixels may be drawn by a straight stub (the end of a
+stroke sticking out of an outline by up to about two stroke widths); larger pieces of ink
+are the solid areas of glyphs, which the solid reading draws."""
+STUB_MIN_COVER = 0.6
+"""The stub must draw this share of the piece."""
+
+
+def _straight_stub(drawing, piece):
+    """A straight centre line (or a dot) that draws the small ink ``piece`` without painting
+    paper: the segment between two points at least half a stroke width inside the
+    drawing's ink (every point along it too) that covers most of the piece, or None when it
+    draws less than :data:`STUB_MIN_COVER` of it or the piece is larger than
+    :data:`STUB_MAX_AREA`. For pieces whose own centre lines curve round the outline beside
+    them: the ends of a calendar's binder rings, seen above and below the outline they
+    cross, are cups, whose medial axes stroked would paint the paper beside them; the rings'
+    own line runs straight through the outline."""
+    import numpy as np
+    from scipy import ndimage
+
+    from semlayer.backends.classical.masks import bbox, dilate
+    from semlayer.geometry import bezier as bz
+    from semlayer.types import VectorPath
+
+    w = float(drawing.stroke_width)
+    r = w / 2.0
+    if np.count_nonzero(piece) > STUB_MAX_AREA * w * w:
+        return None
+    box = bbox(piece, int(np.ceil(w)) + 3)
+    target = piece[box]
+    safe = ndimage.distance_transform_edt(np.pad(drawing.ink[box], 1))[1:-1, 1:-1] >= r - STUB_SLACK
+    centres = np.argwhere(safe & dilate(target, r + 1.0)).astype(np.float64)
+    if len(centres) == 0:
+        return None
+    centres = centres[:: max(1, len(centres) // 40)]
+    pts = np.argwhere(target).astype(np.float64)
+    pts = pts[:: len(pts) // 400 + 1]
+    # Every pair of centres (a dot where both are one point): the piece's points within
+    # half a stroke width of the segment between them.
+    i, j = np.triu_indices(len(centres))
+    a, ab = centres[i], centres[j] - centres[i]
+    t = ((pts[None] - a[:, None]) * ab[:, None]).sum(axis=2) / np.maximum((ab**2).sum(axis=1), 1e-9)[:, None]
+    near = a[:, None] + np.clip(t, 0.0, 1.0)[:, :, None] * ab[:, None]
+    gain = (((pts[None] - near) ** 2).sum(axis=2) <= r * r).sum(axis=1)
+    for k in np.argsort(-gain, kind="stable"):
+        if gain[k] < STUB_MIN_COVER * len(pts):
+            return None
+        n = int(np.ceil(np.hypot(*ab[k]))) + 2
+        line = np.rint(a[k] + np.linspace(0.0, 1.0, n)[:, None] * ab[k]).astype(int)
+        if safe[line[:, 0], line[:, 1]].all():
+            break
+    else:
+        return None
+    # (row, col) pixel indices -> the pixel centres' canvas coordinates (x, y)
+    origin = np.array([box[1].start, box[0].start], dtype=np.float64) + 0.5
+    p, q = a[k][::-1] + origin, (a[k] + ab[k])[::-1] + origin
+    if np.allclose(p, q):
+        q = q + np.array([0.01, 0.0])
+    ring = np.stack([bz.line_cubic(p, q), bz.line_cubic(q, p)])  # walked forth and back
+    user = drawing.canvas.to_user(ring.reshape(-1, 2)).reshape(ring.shape)
+    return VectorPath(subpaths=(user,), closed=True, stats={"backend": "straight stub", "nodes": 2, "subpaths": 1})
+
+
 def _source_pixel(drawing) -> float:
     """Canvas pixels per pixel of the input bitmap (1 for SVG input)."""
     image = drawing.source.image
@@ -349,7 +415,9 @@ def _undrawn_ink_layers(drawing, layers: tuple[Layer, ...], vectorizer) -> tuple
         top = max(touching, key=lambda i: out[i].order) if touching else k
         if top != k and not out[top].path.filled:
             candidate = _piece_rings(drawing, piece, vectorizer, fit)
-            if not paints_paper(out[top].part, candidate):
+            if not candidate.subpaths or paints_paper(out[top].part, candidate):
+                candidate = _straight_stub(drawing, piece)
+            if candidate is not None and not paints_paper(out[top].part, candidate):
                 k, ring = top, candidate
                 overlap[k] = max(overlap[k], 1)
         if overlap[k] > 0:
@@ -362,8 +430,12 @@ def _undrawn_ink_layers(drawing, layers: tuple[Layer, ...], vectorizer) -> tuple
                     continue
             else:
                 ring = _piece_rings(drawing, piece, vectorizer, fit)
-                if paints_paper(owner.part, ring, piece):
-                    continue  # its centre lines, stroked, would cover more paper than ink
+                if not ring.subpaths or paints_paper(owner.part, ring, piece):
+                    # Its centre lines, stroked, would cover more paper than ink (or
+                    # there are none): a straight one through the ink, if it draws it.
+                    ring = _straight_stub(drawing, piece)
+                    if ring is None or paints_paper(owner.part, ring, piece):
+                        continue
             if not owner.path.filled:
                 ring = _open_stubs(ring, w * drawing.canvas.scale)
             stats = dict(owner.path.stats)

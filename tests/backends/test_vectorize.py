@@ -360,6 +360,25 @@ def test_outline_corners_rounded_by_half_the_stroke_come_back_sharp():
     np.testing.assert_allclose(np.sort(sub[:, 0, 1]), [50, 50, 150, 150], atol=0.3)
 
 
+def test_outline_rounded_by_half_the_stroke_stays_round_where_the_ink_is_round():
+    # The same ring, but the drawing's outline itself was rounded by w / 2 (its ink's
+    # corners are arcs of radius w, not round joins of radius w / 2 on a sharp corner):
+    # sharpened corners would stroke past the ink, so the arcs stay. (At 6 px the two differ
+    # by a pixel, within the test's slack: a stroke of 24.)
+    ring = rounded_square_ring(40, 50, 160, 150, 12.0)
+    d = make_drawing(stroke=24.0)
+    _, painted = masks(rect(40, 50, 160, 150, radius=12.0), stroke=24.0)
+    vp = FitVectorizer().vectorize(d, part(painted, outline=(ring,)))
+    check_well_formed(vp)
+    assert vp.stats["corners"] == 0
+    drawn = render(vp, d)
+    assert np.count_nonzero(drawn & ~painted) < 0.002 * np.count_nonzero(painted)
+    # ... where sharpening them (no ink to check against) paints past it at each corner.
+    sharp = FitVectorizer().vectorize(d, part(painted | ~painted, outline=(ring,)))
+    assert sharp.stats["corners"] == 4
+    assert np.count_nonzero(render(sharp, d) & ~painted) > 4 * np.count_nonzero(drawn & ~painted)
+
+
 def test_outline_with_really_round_corners_keeps_them():
     ring = rounded_square_ring(40, 50, 160, 150, 25.0)
     d = make_drawing()
@@ -562,3 +581,27 @@ def test_stroke_fit_is_the_iou_of_the_stroked_centre_line_and_the_ink():
     assert stroke_fit([chain], np.zeros(2), painted, STROKE) > 0.9
     half = np.array([[[40.0, 90.0], [60.0, 93.33], [80.0, 96.67], [100.0, 100.0]]])
     assert 0.4 < stroke_fit([half], np.zeros(2), painted, STROKE) < 0.6  # half the bar, round cap
+
+
+def test_a_bitmap_lines_round_ends_do_not_curl_past_its_tips():
+    """A line whose edges fall on pixel edges of a 256 px bitmap (y = 9 of 24 units): the
+    thinned skeleton curls into one round cap, and stroked that curl painted 10 px (at 512)
+    past the tip. Both ends now stop at the caps' centres."""
+    import io
+
+    from PIL import Image
+
+    from semlayer.pipeline import decompose
+    from semlayer.stages.rasterize import make_canvas, render_svg
+
+    svg = (
+        b'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 24 24" fill="none" stroke="#000" '
+        b'stroke-width="2" stroke-linecap="round"><path d="M5 9h14"/></svg>'
+    )
+    buf = io.BytesIO()
+    cov = render_svg(svg, make_canvas((0, 0, 24, 24), 256))
+    Image.fromarray((255 - 255 * cov).round().astype(np.uint8)).save(buf, format="PNG")
+    icon = decompose(buf.getvalue())
+    (layer,) = icon.layers
+    xs = np.sort(layer.path.subpaths[0].reshape(-1, 2)[[0, -1], 0]) * 24 / 256
+    np.testing.assert_allclose(xs, [5.0, 19.0], atol=0.1)  # 4.57 before

@@ -41,7 +41,9 @@ from semlayer.geometry.polyline import (
 )
 from semlayer.geometry.skeleton import (
     SkeletonGraph,
+    _bilinear,
     extend_free_end,
+    retract_free_end,
     trim_corner_end,
     pair_through_junctions,
     refine_centre_line,
@@ -87,6 +89,13 @@ CORNER_REACH = 4.0
 """Arc length beyond the cut on each side used for those lines ..."""
 CORNER_MAX_REACH = 64.0
 """... doubled up to this while the side stays straight."""
+CORNER_SUPPORT_SLACK = 0.1
+"""A sharpened corner of a completed outline is kept only where the part's area and the ink
+hold the round join there: its apex at least half a stroke width deep in them, less this
+share of that (at least 1.5 px). A shape rounded by half a stroke width at a corner (the face inside
+a rounded outline corner is sharp, and the shape is that face grown by half a stroke)
+looks like a corner within the corner window; sharpened, its stroke would stick out past
+the input's rounded ink (lucide's layers as bitmaps: the tips of the layers' side corners)."""
 STRAIGHT_RUN = 24.0
 """Straight stretches at least this long get cubics (lines) of their own."""
 TANGENT_WINDOW = 2.5
@@ -201,6 +210,41 @@ def _dot(center: np.ndarray, radius: float, closed: bool) -> np.ndarray:
     return out
 
 
+def _depth_in(mask: np.ndarray, pts: np.ndarray, reach: float) -> np.ndarray:
+    """The distance to the outside of ``mask`` (bool, pixel centres) at points ``(N, 2)``
+    (x, y; bilinear), up to ``reach`` (computed on the box ``reach`` around them)."""
+    from scipy import ndimage as ndi
+
+    h, w = mask.shape
+    m = int(math.ceil(reach)) + 2
+    lo = np.clip(np.floor(pts.min(axis=0)).astype(int) - m, 0, [w, h])
+    hi = np.clip(np.ceil(pts.max(axis=0)).astype(int) + m, 0, [w, h])
+    crop = mask[lo[1] : hi[1], lo[0] : hi[0]]
+    if crop.size == 0:
+        return np.zeros(len(pts))
+    depth = ndi.distance_transform_edt(np.pad(crop, 1))[1:-1, 1:-1]
+    return _bilinear(depth, pts - lo)
+
+
+def _sharpen_held(pts, corners, cut, *, closed: bool, depth, half_width: float):
+    """:func:`sharpen_corners` for the corners whose apex the painted region holds: with
+    ``depth`` (points -> depth in that region), a corner whose sharpened apex lies shallower
+    than ``half_width`` less :data:`CORNER_SUPPORT_SLACK` is no corner (the arc stays)."""
+    sharp, sharp_corners, src = sharpen_corners(
+        pts, corners, closed=closed, cut=cut, reach=CORNER_REACH, max_reach=CORNER_MAX_REACH
+    )
+    if depth is None or half_width <= 0 or not len(sharp_corners):
+        return sharp, sharp_corners, src
+    held = depth(sharp[sharp_corners]) >= half_width - max(1.5, CORNER_SUPPORT_SLACK * half_width)
+    if held.all():
+        return sharp, sharp_corners, src
+    keep = np.isin(corners, src[sharp_corners][held])
+    if not keep.any():
+        return pts, corners[:0], np.arange(len(pts))
+    cut = cut[keep] if np.ndim(cut) else cut
+    return sharpen_corners(pts, corners[keep], closed=closed, cut=cut, reach=CORNER_REACH, max_reach=CORNER_MAX_REACH)
+
+
 class FitVectorizer:
     """Sub-pixel contour tracing and corner-aware cubic fitting (the default backend).
 
@@ -243,8 +287,12 @@ class FitVectorizer:
         stats: dict[str, Any] = {"backend": "fit", "potrace_nodes": None, "thin_rings": 0, "corners": 0}
         if part.outline is not None:
             closed = part.kind != "open"
+            # What the outline's stroke may paint: the part's own area and the drawing's ink
+            # (a stroke shared with a neighbour below is half that neighbour's).
+            support = part.amodal | drawing.ink
             subpaths = [
-                self._fit_polyline(np.asarray(p, np.float64), closed, stats, width=w) for p in part.outline
+                self._fit_polyline(np.asarray(p, np.float64), closed, stats, width=w, support=support)
+                for p in part.outline
             ]
             subpaths = [s for s in subpaths if s is not None]
             source = "outline"
@@ -482,11 +530,14 @@ class FitVectorizer:
         noisy: bool = False,
         allow_dot: bool = True,
         width: float | None = None,
+        support: np.ndarray | None = None,
     ) -> np.ndarray | None:
         """Fit a pixel polyline: a given outline (``noisy=False``: fitted as it is, within
         the tolerance) or a skeleton centre line (``noisy=True``: a staircase of pixel
         centres, de-noised and fitted with :data:`SKELETON_SLACK`). A polyline that is a
-        single point gives a dot (``allow_dot``) or ``None``."""
+        single point gives a dot (``allow_dot``) or ``None``. ``support``: the region (bool,
+        canvas pixels) that the outline's stroke of ``width`` should paint, which its
+        sharpened corners must hold (:func:`_sharpen_held`)."""
         if closed and len(poly) > 2 and np.all(poly[0] == poly[-1]):
             poly = poly[:-1]
         pts = dedupe(poly, closed=closed)
@@ -522,9 +573,8 @@ class FitVectorizer:
             if len(corners) and self.sharpen and width is not None:
                 turn = turning_angles(pts, window, closed=closed)[corners]
                 cut = np.clip(0.5 * width * np.tan(turn / 2.0) + 1.0, 1.0, 2.0 * width)
-                pts, corners, _ = sharpen_corners(
-                    pts, corners, closed=closed, cut=cut, reach=CORNER_REACH, max_reach=CORNER_MAX_REACH
-                )
+                depth = None if support is None else (lambda q: np.minimum(_depth_in(support, q, width), width))
+                pts, corners, _ = _sharpen_held(pts, corners, cut, closed=closed, depth=depth, half_width=width / 2.0)
             tangents, _ = polyline_frame(pts, closed=closed, corners=corners)
             idx = _thin_out(pts, corners, closed=closed)
             data, tangents, slack = pts[idx], tangents[idx], None
@@ -742,7 +792,16 @@ def _refine_graph(
                 tangents, _ = polyline_frame(new, closed=False, passes=0)
                 if stats is not None:
                     stats["trimmed_ends"] = stats.get("trimmed_ends", 0) + 1
-        # Free ends: thinning stops short of a round cap's centre; march out to it.
+        # Free ends: a curl into the round cap is dropped (retract_free_end); thinning
+        # stops short of a round cap's centre; march out to it.
+        if deg[a] == 1 or deg[b] == 1:
+            n = len(new)
+            if deg[b] == 1:
+                new = retract_free_end(new, distance, half_width)
+            if deg[a] == 1:
+                new = retract_free_end(new[::-1], distance, half_width)[::-1].copy()
+            if len(new) != n:
+                tangents, _ = polyline_frame(new, closed=False, passes=0)
         if deg[a] == 1:
             new[0] = extend_free_end(new[0], -tangents[0], distance, half_width)
             nodes[a] = new[0]

@@ -494,6 +494,41 @@ def _densify(line: np.ndarray, step: float = 0.5) -> np.ndarray:
     return np.vstack(out)
 
 
+RETRACT_SLACK = 0.1
+"""A free end's vertices shallower than the half width by more than this share of it (at
+least a pixel and a half) lie in the round cap, beyond its centre."""
+
+
+def retract_free_end(points: np.ndarray, distance: np.ndarray, half_width: float) -> np.ndarray:
+    """The centre line ``points`` ``(N, 2)`` (its free end last) without the trailing vertices
+    that lie in its round cap, beyond the cap's centre: shallower than ``half_width`` (the
+    ``distance`` to the outside, at pixel centres) by more than :data:`RETRACT_SLACK` of it.
+    Stroked with a round cap, such an end (a thinned skeleton's curl towards the tip, seen
+    where a line's edges fall on pixel edges) paints past the tip. At most ``half_width`` of
+    arc is dropped, at least two points are kept, and a line never that deep (a stroke
+    thinner than ``half_width``) is kept whole.
+
+    >>> d = np.tile(np.minimum(np.arange(30.0), 6.0)[::-1], (13, 1))  # a stroke ending at x = 30
+    >>> line = np.array([[x + 0.5, 6.5] for x in range(27)])
+    >>> retract_free_end(line, d, 6.0)[-1].tolist()
+    [24.5, 6.5]
+    """
+    pts = np.asarray(points, dtype=np.float64)
+    if len(pts) < 3 or half_width <= 0:
+        return pts
+    floor = half_width - max(1.5, RETRACT_SLACK * half_width)
+    depth = _bilinear(distance, pts)
+    if not (depth >= floor).any():
+        return pts
+    steps = np.hypot(*np.diff(pts, axis=0).T)
+    end = len(pts)
+    dropped = 0.0
+    while end > 2 and depth[end - 1] < floor and dropped + steps[end - 2] <= half_width:
+        dropped += steps[end - 2]
+        end -= 1
+    return pts[:end].copy() if end < len(pts) else pts
+
+
 def extend_free_end(
     end: np.ndarray, direction: np.ndarray, distance: np.ndarray, half_width: float, *, step: float = 0.25
 ) -> np.ndarray:

@@ -140,20 +140,11 @@ def test_binder_rings_of_a_bitmap_calendar_are_drawn_through_the_outline():
     # rings by, and each ring's ends above and below the top outline are cups round the
     # outline's stroke, whose own centre lines would paint the paper beside them. A
     # straight stub through the ink draws each.
-    import io
-
-    from PIL import Image
-
     from semlayer.pipeline import _straight_stub
-    from semlayer.stages.rasterize import make_canvas
+    from tests.conftest import bitmap_decomposed
 
     svg = LUCIDE % (b'<rect x="3" y="4" width="18" height="17" rx="2"/><path d="M3 10h18M7 3v3M12 3v3M17 3v3"/>')
-    buf = io.BytesIO()
-    cov = render_svg(svg, make_canvas((0, 0, 24, 24), 256))
-    Image.fromarray((255 - 255 * cov).round().astype(np.uint8)).save(buf, format="PNG")
-    icon = decompose(buf.getvalue())
-    drawn = render_svg(icon.to_svg().encode(), make_canvas(icon.canvas.view_box, 512)) >= 0.5
-    ink = render_svg(svg, make_canvas((0, 0, 24, 24), 512)) >= 0.5
+    icon, drawn, ink = bitmap_decomposed(svg)
     assert sum(layer.path.stats.get("undrawn_rings", 0) or 0 for layer in icon.layers) >= 3
     # 2,783 pixels of ink undrawn and an IoU of 0.955 without the stubs
     assert np.count_nonzero(ink & ~drawn) < 800

@@ -765,24 +765,13 @@ def test_a_hull_chord_does_not_paint_the_notch_beside_a_roof():
     as a bitmap (no input curves to fall back on). The body's hull closes the pockets of
     its outline; the shoulders' pockets lie in the body's own stroke, but a chord across
     them would paint the background in the notches, so they stay as drawn."""
-    import io
+    from tests.conftest import bitmap_decomposed
 
-    from PIL import Image
-
-    from semlayer.pipeline import decompose
-    from semlayer.stages.rasterize import make_canvas, render_svg
-
-    svg = (
+    _, drawn, ink = bitmap_decomposed(
         b'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 24 24" fill="none" stroke="#000" '
         b'stroke-width="2" stroke-linecap="round" stroke-linejoin="round"><path d="M2 7h3l7-5 7 5h3v14H2z"/>'
         b'<circle cx="12" cy="10" r="2"/><path d="M10 21v-3a2 2 0 0 1 4 0v3"/></svg>'
     )
-    buf = io.BytesIO()
-    cov = render_svg(svg, make_canvas((0, 0, 24, 24), 256))
-    Image.fromarray((255 - 255 * cov).round().astype(np.uint8)).save(buf, format="PNG")
-    icon = decompose(buf.getvalue())
-    drawn = render_svg(icon.to_svg().encode(), make_canvas(icon.canvas.view_box, 512)) >= 0.5
-    ink = render_svg(svg, make_canvas((0, 0, 24, 24), 512)) >= 0.5
     # Before, the chords painted 4,697 pixels of background (fidelity 0.885).
     assert np.count_nonzero(drawn & ~ink) < 0.02 * np.count_nonzero(ink)
     assert iou(drawn, ink) > 0.97

@@ -587,21 +587,12 @@ def test_a_bitmap_lines_round_ends_do_not_curl_past_its_tips():
     """A line whose edges fall on pixel edges of a 256 px bitmap (y = 9 of 24 units): the
     thinned skeleton curls into one round cap, and stroked that curl painted 10 px (at 512)
     past the tip. Both ends now stop at the caps' centres."""
-    import io
+    from tests.conftest import bitmap_decomposed
 
-    from PIL import Image
-
-    from semlayer.pipeline import decompose
-    from semlayer.stages.rasterize import make_canvas, render_svg
-
-    svg = (
+    icon, _, _ = bitmap_decomposed(
         b'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 24 24" fill="none" stroke="#000" '
         b'stroke-width="2" stroke-linecap="round"><path d="M5 9h14"/></svg>'
     )
-    buf = io.BytesIO()
-    cov = render_svg(svg, make_canvas((0, 0, 24, 24), 256))
-    Image.fromarray((255 - 255 * cov).round().astype(np.uint8)).save(buf, format="PNG")
-    icon = decompose(buf.getvalue())
     (layer,) = icon.layers
     xs = np.sort(layer.path.subpaths[0].reshape(-1, 2)[[0, -1], 0]) * 24 / 256
     np.testing.assert_allclose(xs, [5.0, 19.0], atol=0.1)  # 4.57 before

@@ -77,20 +77,27 @@ def iconify_set(folder, bodies: dict[str, str], size: int = 24):
     return path
 
 
-def bitmap_decomposed(svg: bytes, px: int = 256, view_box=(0.0, 0.0, 24.0, 24.0)):
-    """``svg`` rendered to a grey PNG of ``px`` pixels and decomposed: ``(icon, drawn, ink)``,
-    the output's and the icon's own ink at 512 px (bool; the output in the PNG's frame)."""
+def bitmap_of(svg: bytes, px: int = 256, view_box=(0.0, 0.0, 24.0, 24.0)) -> bytes:
+    """``svg`` rendered to a grey PNG of ``px`` pixels on the view box's long side."""
     import io
 
     from PIL import Image
 
-    from semlayer.pipeline import decompose
     from semlayer.stages.rasterize import make_canvas, render_svg
 
     buf = io.BytesIO()
     cov = render_svg(svg, make_canvas(view_box, px))
     Image.fromarray((255 - 255 * cov).round().astype(np.uint8)).save(buf, format="PNG")
-    icon = decompose(buf.getvalue())
+    return buf.getvalue()
+
+
+def bitmap_decomposed(svg: bytes, px: int = 256, view_box=(0.0, 0.0, 24.0, 24.0)):
+    """``svg`` rendered to a grey PNG of ``px`` pixels and decomposed: ``(icon, drawn, ink)``,
+    the output's and the icon's own ink at 512 px (bool; the output in the PNG's frame)."""
+    from semlayer.pipeline import decompose
+    from semlayer.stages.rasterize import make_canvas, render_svg
+
+    icon = decompose(bitmap_of(svg, px, view_box))
     drawn = render_svg(icon.to_svg().encode(), make_canvas(icon.canvas.view_box, 512)) >= 0.5
     ink = render_svg(svg, make_canvas(view_box, 512)) >= 0.5
     return icon, drawn, ink

@@ -195,6 +195,26 @@ def test_solid_glyph_gives_output_with_a_warning(tmp_path, capsys):
     assert out.read_text().count("<path") >= 1
 
 
+def test_stroked_lines_without_a_face_are_line_art_but_a_bitmap_of_them_warns(tmp_path, capsys):
+    # An equal sign drawn with strokes of one declared width is line art though it has no
+    # closed face: no warning. As a bitmap nothing declares its strokes, and with no face
+    # it may be a solid glyph's bars: the warning stays.
+    from tests.conftest import bitmap_of
+
+    svg = (
+        b'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 24 24" fill="none" stroke="#000" '
+        b'stroke-width="2" stroke-linecap="round"><path d="M5 9h14M5 15h14"/></svg>'
+    )
+    src = tmp_path / "equal.svg"
+    src.write_bytes(svg)
+    assert main(["decompose", str(src), "-o", str(tmp_path / "o.svg")]) == 0
+    assert "line art" not in capsys.readouterr().err
+    (tmp_path / "equal.png").write_bytes(bitmap_of(svg))
+    assert main(["decompose", str(tmp_path / "equal.png"), "-o", str(tmp_path / "p.svg")]) == 0
+    assert "does not look like line art" in capsys.readouterr().err
+    assert (tmp_path / "o.svg").read_text().count("<path") == 2
+
+
 def test_backend_selection_and_errors(icon_file, tmp_path, capsys):
     out = tmp_path / "o.svg"
     assert main(["decompose", str(icon_file), "-o", str(out), "--backend", "complete=none", "-q"]) == 0

@@ -631,12 +631,20 @@ head-minus), filled tabler and iconoir icons: 0 to 0.26."""
 
 def _domain_warnings(drawing, visible) -> list[str]:
     """Warn when the input does not look like line art (a solid glyph, say): ink over 45 %
-    of the canvas, no closed face, or strokes of no common width."""
+    of the canvas, no closed face, or strokes of no common width. An SVG drawn only with
+    strokes of one declared width (``stroke_width_user``: no ink fills) is line art by
+    construction, closed face or not: an equal sign, a chevron, a menu's three bars (a
+    quarter of lucide's icons have no closed face)."""
     warnings = []
     ink_share = float(drawing.ink.mean())
     closed = sum(1 for p in visible if p.kind == "closed")
+    declared = getattr(drawing.source, "stroke_width_user", None) is not None
     uniformity = getattr(drawing, "stroke_uniformity", None)
-    if ink_share > 0.45 or closed == 0 or (uniformity is not None and uniformity < LINE_ART_UNIFORMITY):
+    if (
+        ink_share > 0.45
+        or (closed == 0 and not declared)
+        or (uniformity is not None and uniformity < LINE_ART_UNIFORMITY)
+    ):
         warnings.append(
             "input does not look like line art (dark strokes around light faces); "
             "the layers are a best effort"

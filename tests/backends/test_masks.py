@@ -36,3 +36,20 @@ def test_dilate_a_point_is_a_disk_and_small_arrays_work():
     one = np.ones((1, 1), bool)
     assert masks.dilate(one, 5.0).tolist() == [[True]]
     assert masks.erode(one, 0.5).tolist() == [[True]] and masks.erode(one, 1.0).tolist() == [[False]]
+
+
+def test_a_radius_a_hair_short_of_a_lattice_distance_keeps_its_ring_of_pixels():
+    # Half a stroke width measured 5.9999 px where it is 6: the pixels 3 px away still count.
+    from semlayer.geometry.contours import dilate as contour_dilate
+    from semlayer.geometry.contours import shape_from_painted
+
+    rng = np.random.default_rng(5)
+    mask = rng.random((41, 47)) < 0.3
+    for exact in (3.0, np.sqrt(10.0), 5.0):
+        short = exact - 0.0001
+        np.testing.assert_array_equal(masks.dilate(mask, short), masks.dilate(mask, exact))
+        np.testing.assert_array_equal(masks.erode(mask, short), masks.erode(mask, exact))
+        np.testing.assert_array_equal(masks.disk(short), masks.disk(exact))
+        np.testing.assert_array_equal(contour_dilate(mask, short), contour_dilate(mask, exact))
+        np.testing.assert_array_equal(shape_from_painted(mask, 2 * short), shape_from_painted(mask, 2 * exact))
+    assert masks.disk(2.9999).sum() == 29

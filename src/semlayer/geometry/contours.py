@@ -15,6 +15,14 @@ import numpy as np
 
 from semlayer.geometry.polyline import signed_area
 
+LATTICE_SLACK = 0.01
+"""Pixels this much farther than a radius still count as within it (here and in
+:mod:`semlayer.backends.classical.masks`): pixel centres lie at lattice distances (3 px,
+sqrt(10) px, ...), and a measured radius a hair short of one (half of a stroke width
+measured 5.9999 px where it is 6) would otherwise drop a whole ring of pixels (an outline's
+hull test then let chords paint where a 6.0 px stroke width kept them off: one case's
+fidelity 92.8 -> 87.0 %)."""
+
 # Tolerances and defaults of this module (one place).
 MIN_CONTOUR_AREA = 0.75
 """Rings enclosing less than this many square pixels are dropped (single-pixel specks keep
@@ -120,7 +128,7 @@ def shape_from_painted(painted: np.ndarray, stroke_width: float) -> np.ndarray:
     half = stroke_width / 2.0
     if half <= 0:
         return p.copy()
-    return band_distance(p, half + 1.0) > half
+    return band_distance(p, half + 1.0) > half + LATTICE_SLACK
 
 
 def dilate(mask: np.ndarray, radius: float) -> np.ndarray:
@@ -141,7 +149,7 @@ def dilate(mask: np.ndarray, radius: float) -> np.ndarray:
     pad = int(math.ceil(radius)) + 1
     inv = np.pad(~m, pad, constant_values=True)
     d = band_distance(inv, radius + 1.0)[pad:-pad, pad:-pad]
-    return m | (d <= radius)
+    return m | (d <= radius + LATTICE_SLACK)
 
 
 @dataclass(frozen=True)

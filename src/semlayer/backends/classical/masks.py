@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 
+from semlayer.geometry.contours import LATTICE_SLACK
+
 
 def bbox(mask: np.ndarray, margin: int = 0) -> tuple[slice, slice] | None:
     """Row and column slices of ``mask``'s bounding box grown by ``margin`` (clipped)."""
@@ -62,6 +64,7 @@ def dilate(mask: np.ndarray, radius: float) -> np.ndarray:
 
     if radius <= 0 or not mask.any():
         return mask.copy()
+    radius += LATTICE_SLACK
     m = int(np.ceil(radius)) + 1
     box = bbox(mask, m)
     out = np.zeros_like(mask)
@@ -79,6 +82,7 @@ def erode(mask: np.ndarray, radius: float) -> np.ndarray:
 
     if radius <= 0 or not mask.any():
         return mask.copy()
+    radius += LATTICE_SLACK
     box = bbox(mask, 2)
     out = np.zeros_like(mask)
     crop = np.pad(mask[box], 1)
@@ -114,5 +118,6 @@ def fill_holes(mask: np.ndarray) -> np.ndarray:
 
 def disk(radius: float) -> np.ndarray:
     r = int(np.ceil(radius))
+    reach = radius + LATTICE_SLACK
     yy, xx = np.mgrid[-r : r + 1, -r : r + 1]
-    return xx * xx + yy * yy <= radius * radius
+    return xx * xx + yy * yy <= reach * reach

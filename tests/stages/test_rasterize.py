@@ -205,3 +205,17 @@ def test_grey_paint_behind_edges_is_not_taken_for_blur(monkeypatch):
     assert widened == plain
     # (From a wider ramp on, a share of them do end behind the edges.)
     assert rasterize_module.stroke_statistics(ink, cov, ramp=12.0) != plain
+
+
+@pytest.mark.parametrize("size", [24, 48])
+def test_stroke_width_of_slanted_strokes_in_a_small_bitmap_is_not_overestimated(size):
+    # A chevron at 45 degrees and a bar, 2 units wide on 24: the contour's tangent along the
+    # slanted staircase is noisy, and a cross-section off the normal is longer than the
+    # stroke is wide (this one was measured 3 to 6 % too wide, and the output's strokes with it).
+    from tests.conftest import bitmap_of
+
+    svg = svg_string('<path d="M12 19h8M4 17l6-6l-6-6" fill="none"/>', view_box="0 0 24 24").replace(
+        b'stroke-width="6"', b'stroke-width="2"'
+    )
+    drawing = rasterize(read_icon(bitmap_of(svg, size)))
+    assert drawing.stroke_width == pytest.approx(2 / 24 * 512, rel=0.02)

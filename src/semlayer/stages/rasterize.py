@@ -257,8 +257,8 @@ def stroke_statistics(
     normal[probe < 0.5] *= -1.0
     step = 0.25
 
-    def sections(behind: float):
-        ts = np.arange(-float(behind), 80.0 + 1e-9, step)
+    def sections(normal: np.ndarray, behind: float, reach: float = 80.0, step: float = step):
+        ts = np.arange(-float(behind), reach + 1e-9, step)
         qx = xy[:, 0:1] + ts[None, :] * normal[:, 0:1]
         qy = xy[:, 1:2] + ts[None, :] * normal[:, 1:2]
         vals = bilinear(cov, qx, qy)
@@ -266,21 +266,52 @@ def stroke_statistics(
         low = vals < paper
         return ts, vals, start, low, low[:, :start][:, ::-1]
 
-    ts, vals, start, low, before = sections(ramp)
+    behind = ramp
+    ts, vals, start, low, before = sections(normal, behind)
     # Edges blurred more than ``ramp`` (a scan, a photo): most never reach the paper behind
     # them in time. Look twice as far behind, and four times; where that does not help
     # either (grey paint behind the edges, not blur), the cross-sections stay as they were.
     for widening in range(1, RAMP_WIDENINGS + 1):
         if np.count_nonzero(before.any(axis=1)) >= BLURRED_BELOW * len(before):
             break
-        wider = sections(ramp * 2.0**widening)
+        wider = sections(normal, ramp * 2.0**widening)
         if np.count_nonzero(wider[4].any(axis=1)) >= BLURRED_BELOW * len(before):
             ts, vals, start, low, before = wider
+            behind = ramp * 2.0**widening
             break
-    after = low[:, start + 2 :]
-    ok = before.any(axis=1) & after.any(axis=1)
+    widths, ok = _section_widths(ts, vals, start, low, before, step, plateau)
     if not ok.any():
         return _solid_width(ink), 0.0
+    # A contour's tangent is noisy (a staircase's, a small bitmap's), and a cross-section
+    # off the stroke's normal by ``e`` is ``1 / cos(e)`` times longer than the stroke is
+    # wide, never shorter: each is measured again turned by NORMAL_TURNS either way, and the
+    # narrowest that ends counts (a clean rendering's straight edge, whose normal is right,
+    # keeps its exact width). The turned sections are sampled more coarsely where strokes
+    # are wide (an upsampled bitmap's), and only about as far as the first ones end.
+    coarse = max(step, float(np.median(widths[ok])) / 64.0)
+    reach = min(80.0, float(np.percentile(widths[ok], 90)) * 1.5 + 2.0 * behind + 4.0)
+    for turn in NORMAL_TURNS:
+        for sign in (1.0, -1.0):
+            c, s_ = math.cos(math.radians(turn)), sign * math.sin(math.radians(turn))
+            rot = np.stack([c * normal[:, 0] - s_ * normal[:, 1], s_ * normal[:, 0] + c * normal[:, 1]], axis=1)
+            w2, ok2 = _section_widths(*sections(rot, behind, reach, coarse), coarse, plateau)
+            widths = np.where(ok & ok2 & (w2 < widths), w2, widths)
+    width = float(np.median(widths[ok]))
+    uniformity = float(np.count_nonzero(np.abs(widths[ok] - width) < UNIFORM_BAND * width)) / len(ok)
+    return width, uniformity
+
+
+NORMAL_TURNS = (6.0, 12.0)
+"""Degrees either way of a contour's normal at which :func:`stroke_statistics` measures each
+cross-section again: the narrowest is nearest the stroke's true normal (within 3 degrees of
+it for errors up to 15, a width at most 0.14 % too wide)."""
+
+
+def _section_widths(ts, vals, start, low, before, step, plateau):
+    """Each cross-section's width (its coverage integrated from the paper behind the edge to
+    the paper beyond), and whether it reached both."""
+    after = low[:, start + 2 :]
+    ok = before.any(axis=1) & after.any(axis=1)
     li = start - 1 - before.argmax(axis=1)
     ri = start + 2 + after.argmax(axis=1)
     idx = np.arange(ts.size)[None, :]
@@ -298,9 +329,7 @@ def stroke_statistics(
     if grey.any():  # the plateau's level: its median (a noisy plateau's peak is its noise)
         level = np.nanmedian(np.where(in_core[grey], section[grey], np.nan), axis=1)
         widths[grey] /= level
-    width = float(np.median(widths[ok]))
-    uniformity = float(np.count_nonzero(np.abs(widths[ok] - width) < UNIFORM_BAND * width)) / len(ok)
-    return width, uniformity
+    return widths, ok
 
 
 LIGHT_PAINT = 0.1

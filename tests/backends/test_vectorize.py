@@ -596,3 +596,24 @@ def test_a_bitmap_lines_round_ends_do_not_curl_past_its_tips():
     (layer,) = icon.layers
     xs = np.sort(layer.path.subpaths[0].reshape(-1, 2)[[0, -1], 0]) * 24 / 256
     np.testing.assert_allclose(xs, [5.0, 19.0], atol=0.1)  # 4.57 before
+
+
+def test_a_wide_bitmap_strokes_corner_is_rebuilt_from_its_sides():
+    """A chevron 2 units wide on 24 as a 256 px bitmap: on the canvas its stroke is 43 px
+    wide, and thinning rounds the corner's centre line over about that, so the stroked tip
+    fell 14 px short (IoU with the ink 0.975). The corner is now found over the stroke's
+    width and rebuilt where the ink holds its round join; a round arc of the same width
+    (a circle) stays round."""
+    from tests.conftest import bitmap_decomposed, iou
+
+    svg = (
+        b'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 24 24" fill="none" stroke="#000" '
+        b'stroke-width="2" stroke-linecap="round" stroke-linejoin="round">%s</svg>'
+    )
+    icon, drawn, ink = bitmap_decomposed(svg % b'<path d="M4 17l6-6l-6-6"/>')
+    (layer,) = icon.layers
+    pts = layer.path.subpaths[0].reshape(-1, 2) * 24 / 256
+    assert np.min(np.hypot(pts[:, 0] - 10.0, pts[:, 1] - 11.0)) < 0.1  # the apex itself
+    assert iou(drawn, ink) > 0.985
+    icon, drawn, ink = bitmap_decomposed(svg % b'<path d="M6 16a4 4 0 1 1 8 0"/>')
+    assert iou(drawn, ink) > 0.97

@@ -114,6 +114,11 @@ SKELETON_CORNER_WINDOW = 6.0
 """Corner window on skeleton staircases, whose one-pixel steps turn too much over less."""
 SKELETON_CORNER_CUT = 2.0
 """Skeleton vertices within this of a corner are replaced by the sides' intersection."""
+SKELETON_WIDE_WINDOW = 0.9
+"""Corner window, in stroke widths, for the corners that thinning rounds over a wide stroke's
+width (:meth:`FitVectorizer._sharpen_wide`)."""
+SKELETON_WIDE_CUT = 0.75
+"""The vertices replaced at such a corner: within this many widths times ``tan(turn / 2)``."""
 CROP_MARGIN = 3
 THIN_COVER_SLACK = 0.75
 """Painted pixels farther than ``w / 2`` plus this from the fitted shape are not covered."""
@@ -537,7 +542,8 @@ class FitVectorizer:
         centres, de-noised and fitted with :data:`SKELETON_SLACK`). A polyline that is a
         single point gives a dot (``allow_dot``) or ``None``. ``support``: the region (bool,
         canvas pixels) that the outline's stroke of ``width`` should paint, which its
-        sharpened corners must hold (:func:`_sharpen_held`)."""
+        sharpened corners must hold (:func:`_sharpen_held`); given both, a centre line's
+        corners are also looked for over the stroke's width (:meth:`_sharpen_wide`)."""
         if closed and len(poly) > 2 and np.all(poly[0] == poly[-1]):
             poly = poly[:-1]
         pts = dedupe(poly, closed=closed)
@@ -557,6 +563,8 @@ class FitVectorizer:
                 pts, corners, _ = sharpen_corners(
                     pts, corners, closed=closed, cut=SKELETON_CORNER_CUT, reach=CORNER_REACH, max_reach=CORNER_MAX_REACH
                 )
+            if width is not None and support is not None and self.sharpen:
+                pts, corners = self._sharpen_wide(pts, corners, closed, width, support)
             tangents, data = polyline_frame(pts, closed=closed, corners=corners)
             idx = _thin_out(pts, corners, closed=closed)
             data, tangents = data[idx], tangents[idx]
@@ -590,6 +598,39 @@ class FitVectorizer:
             tangent_window=TANGENT_WINDOW,
             straight_run=STRAIGHT_RUN,
         ), closed=closed)
+
+    def _sharpen_wide(self, pts, corners, closed: bool, width: float, support: np.ndarray):
+        """A centre line's corners rounded over about the stroke's width (thinning rounds a
+        wide stroke's corners so: a chevron 43 px wide lost 14 px of its tip), found with a
+        corner window of :data:`SKELETON_WIDE_WINDOW` widths, away from the corners already
+        found and from free ends, and rebuilt from the sides where the ink holds the round
+        join at the apex (:func:`_sharpen_held` in ``support``)."""
+        window = SKELETON_WIDE_WINDOW * width
+        if window <= max(self.corner_window, SKELETON_CORNER_WINDOW):
+            return pts, corners  # no wider scale than the corners already looked for
+        wide = detect_corners(pts, window, closed=closed, min_angle_deg=self.corner_angle)
+        if not len(wide):
+            return pts, corners
+        s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(pts, axis=0).T))])
+        far = np.ones(len(wide), dtype=bool)
+        for c in corners:
+            far &= np.abs(s[wide] - s[c]) > window
+        if not closed:
+            far &= (s[wide] > width) & (s[-1] - s[wide] > width)
+        wide = wide[far]
+        if not len(wide):
+            return pts, corners
+        turn = turning_angles(pts, window, closed=closed)[wide]
+        cut = np.clip(SKELETON_WIDE_CUT * width * np.tan(np.minimum(turn, 2.6) / 2.0) + 1.0, 1.0, 2.0 * width)
+        depth = lambda q: np.minimum(_depth_in(support, q, width), width)  # noqa: E731
+        new_pts, new_corners, src = _sharpen_held(
+            pts, wide, cut, closed=closed, depth=depth, half_width=width / 2.0
+        )
+        if not len(new_corners):
+            return pts, corners
+        kept = np.searchsorted(src, corners)
+        ok = (kept < len(src)) & (src[np.minimum(kept, len(src) - 1)] == corners)
+        return new_pts, np.unique(np.concatenate([kept[ok], new_corners]))
 
     def _edge_chains(self, graph: SkeletonGraph, stats: dict) -> list[np.ndarray | None]:
         chains: list[np.ndarray | None] = []
@@ -668,7 +709,7 @@ class FitVectorizer:
         for graph, graph_stats in graphs:
             out = []
             for poly in pair_through_junctions(graph):
-                chain = self._fit_polyline(poly, False, graph_stats, noisy=True)
+                chain = self._fit_polyline(poly, False, graph_stats, noisy=True, width=w, support=painted_c)
                 if chain is not None:
                     out.append(chain)
             if not out and len(graph.nodes):

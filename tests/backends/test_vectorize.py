@@ -617,3 +617,19 @@ def test_a_wide_bitmap_strokes_corner_is_rebuilt_from_its_sides():
     assert iou(drawn, ink) > 0.985
     icon, drawn, ink = bitmap_decomposed(svg % b'<path d="M6 16a4 4 0 1 1 8 0"/>')
     assert iou(drawn, ink) > 0.97
+
+
+def test_an_arrow_tip_in_a_bitmap_is_moved_out_to_where_its_head_strokes_cross():
+    """An arrow as a 256 px bitmap (strokes 43 px wide on the canvas): thinning puts the
+    junction of shaft and head short of the tip and bends the head strokes toward it over
+    most of a stroke width; read from there, their lines crossed 0.35 units short of the
+    tip (IoU 0.958 for the up-and-down pair of arrows)."""
+    from tests.conftest import bitmap_decomposed, iou
+
+    icon, drawn, ink = bitmap_decomposed(
+        b'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 24 24" fill="none" stroke="#000" '
+        b'stroke-width="2" stroke-linecap="round" stroke-linejoin="round"><path d="M3 8l4-4l4 4M7 4v16"/></svg>'
+    )
+    pts = np.concatenate([s.reshape(-1, 2) for layer in icon.layers for s in layer.path.subpaths]) * 24 / 256
+    assert np.min(np.hypot(pts[:, 0] - 7.0, pts[:, 1] - 4.0)) < 0.1
+    assert iou(drawn, ink) > 0.975

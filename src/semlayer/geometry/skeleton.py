@@ -561,11 +561,13 @@ def extend_free_end(
     return p + t * t_end if t_end > 0 else p.copy()
 
 
-SHARPEN_NEAR = 0.75
+SHARPEN_NEAR = 1.0
 SHARPEN_FAR = 2.5
 """A leg of a junction is read between these arc lengths from it (stroke widths): beyond
 the blob where the strokes meeting there overlap, and near enough to be its last straight
-stretch."""
+stretch. Thinning bends an arrow's head strokes toward the junction over most of a stroke
+width: read from 0.75 widths, lucide's arrow-up-down as a 256 px PNG had its tips moved
+only 19 of 26 px out (IoU 0.958; from 1.0 widths, 0.980)."""
 SHARPEN_MAX_SHIFT = 1.5
 """A junction moves at most this far (stroke widths) to where its legs' lines cross."""
 

@@ -633,3 +633,17 @@ def test_an_arrow_tip_in_a_bitmap_is_moved_out_to_where_its_head_strokes_cross()
     pts = np.concatenate([s.reshape(-1, 2) for layer in icon.layers for s in layer.path.subpaths]) * 24 / 256
     assert np.min(np.hypot(pts[:, 0] - 7.0, pts[:, 1] - 4.0)) < 0.1
     assert iou(drawn, ink) > 0.975
+
+
+def test_wide_corners_of_a_centre_line_with_a_repeated_vertex():
+    """Rebuilding a centre line's narrow corners can leave a vertex twice in a row (carbon's
+    visual-recognition as a 173 px PNG): looking for its wide corners then raised."""
+    from semlayer.backends.vectorize import FitVectorizer
+
+    t = np.linspace(-1.0, 1.0, 161)
+    pts = np.stack([100.0 + 80.0 * t, 150.0 - 80.0 * np.sqrt(t * t + 0.01)], axis=1)  # a rounded V
+    pts = np.insert(pts, 40, pts[40], axis=0)
+    support = np.ones((300, 300), bool)
+    out, corners = FitVectorizer()._sharpen_wide(pts, np.array([40], dtype=int), False, 30.0, support)
+    assert np.all(np.any(np.diff(out, axis=0) != 0, axis=1))
+    assert len(corners) >= 1 and np.all(corners < len(out))

@@ -608,9 +608,20 @@ class FitVectorizer:
         window = SKELETON_WIDE_WINDOW * width
         if window <= max(self.corner_window, SKELETON_CORNER_WINDOW):
             return pts, corners  # no wider scale than the corners already looked for
+        given = pts, corners
+        # The narrow corners' rebuilding can leave a vertex twice in a row (carbon's
+        # visual-recognition as a 173 px PNG): without the repeats, corners kept in place.
+        keep = np.r_[True, np.any(np.diff(pts, axis=0) != 0, axis=1)]
+        if closed and len(pts) > 1 and np.all(pts[-1] == pts[0]):
+            keep[-1] = False
+        if not keep.all():
+            index = np.cumsum(keep) - 1
+            pts, corners = pts[keep], np.unique(index[corners])
+        if len(pts) < 3:
+            return given
         wide = detect_corners(pts, window, closed=closed, min_angle_deg=self.corner_angle)
         if not len(wide):
-            return pts, corners
+            return given
         s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(pts, axis=0).T))])
         far = np.ones(len(wide), dtype=bool)
         for c in corners:
@@ -619,7 +630,7 @@ class FitVectorizer:
             far &= (s[wide] > width) & (s[-1] - s[wide] > width)
         wide = wide[far]
         if not len(wide):
-            return pts, corners
+            return given
         turn = turning_angles(pts, window, closed=closed)[wide]
         cut = np.clip(SKELETON_WIDE_CUT * width * np.tan(np.minimum(turn, 2.6) / 2.0) + 1.0, 1.0, 2.0 * width)
         depth = lambda q: np.minimum(_depth_in(support, q, width), width)  # noqa: E731
@@ -627,7 +638,7 @@ class FitVectorizer:
             pts, wide, cut, closed=closed, depth=depth, half_width=width / 2.0
         )
         if not len(new_corners):
-            return pts, corners
+            return given
         kept = np.searchsorted(src, corners)
         ok = (kept < len(src)) & (src[np.minimum(kept, len(src) - 1)] == corners)
         return new_pts, np.unique(np.concatenate([kept[ok], new_corners]))

@@ -170,6 +170,17 @@ def test_black_on_white_is_left_as_it_is():
     assert np.allclose(icon.image, cov, atol=1.5 / 255)  # unchanged, to the 8-bit step
 
 
+def test_ink_along_the_whole_border_is_no_background():
+    # An outline drawn from edge to edge (Bootstrap's square as a PNG): the border is all
+    # ink, yet the paper inside is the background (it was refused as uniform).
+    cov = np.zeros((64, 64), np.float32)
+    cov[:6, :] = cov[-6:, :] = cov[:, :6] = cov[:, -6:] = 1.0
+    cov[6, 6:58] = 0.4  # an anti-aliased edge row
+    icon = read_icon(png_bytes(((1 - cov) * 255).round().astype(np.uint8)))
+    assert np.allclose(icon.image, cov, atol=1.5 / 255)
+    assert not any("dark background" in w for w in icon.warnings)
+
+
 def test_faint_specks_only_are_uniform():
     img = np.full((64, 64), 255, np.uint8)
     img[30:34, 30:34] = 225  # 12 % darker than the paper

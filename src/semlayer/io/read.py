@@ -350,7 +350,8 @@ def bitmap_coverage(rgba: np.ndarray) -> tuple[np.ndarray, list[str]]:
     - Light ink on a transparent background (white icons for dark themes) composites to
       nothing over white: its alpha is the coverage then.
     - A dark background is inverted (light ink on dark), with a warning.
-    - Levels: the background (the border's median) reads as 0 and the ink's core (the
+    - Levels: the background (the border's median; where ink runs along most of the
+      border, the median of the light pixels) reads as 0 and the ink's core (the
       90th percentile of the pixels past halfway to the darkest: black strokes around
       large dark grey fills still read as black) as 1, when they are less than
       :data:`LEVELS_BELOW` apart: blue ink, grey ink, scans on tinted paper.
@@ -378,6 +379,12 @@ def bitmap_coverage(rgba: np.ndarray) -> tuple[np.ndarray, list[str]]:
             f"uneven paper (its brightness varies by {100 * spread:.0f} % across the image) evened out"
         )
     back = float(np.median(border))
+    if back > 0.5:
+        # Ink along most of the frame, but no dark background (an outline drawn edge to
+        # edge: Bootstrap's square, octicons' 16 px tables): the paper is what lies inside.
+        light = coverage[coverage < 0.5]
+        if light.size:
+            back = float(np.median(light))
     ink = ink_level(coverage, back)
     if ink - back < UNIFORM_RANGE:
         raise InputError("image is uniform (no ink to decompose)")

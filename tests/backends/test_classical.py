@@ -99,6 +99,21 @@ def test_two_strokes_side_by_side_are_no_thin_part():
         assert max(iou(p.mask, truth) for p in parts) > 0.85
 
 
+@pytest.mark.parametrize("width", [6, 32])
+def test_an_outline_drawn_up_to_the_canvas_edge_is_one_closed_part(width):
+    # Bootstrap's square: a rounded square whose stroke runs along the very edge of the
+    # view box. Beyond the canvas lies paper: the stroke lies between the face and the
+    # background. Read without that frame, the stroke's outer half saw one face only and
+    # its four sides became parts of their own (five parts).
+    half = width / 2
+    square = f'<rect x="{half}" y="{half}" width="{512 - width}" height="{512 - width}" rx="40"/>'
+    drawing = drawing_of(square.replace("/>", f' stroke-width="{width}"/>'))
+    parts, stack = run(drawing)
+    assert [p.kind for p in parts] == ["closed"]
+    truth = painted_mask(square, stroke_width=width)
+    assert iou(stack[0].amodal, truth) > 0.98
+
+
 def test_a_thick_band_on_one_faces_outline_stays_a_thin_part():
     # The same width of ink, but with one face beside it (a battery's base, a page's
     # dog-ear): a part whose fill is all ink.

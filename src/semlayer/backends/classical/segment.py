@@ -22,6 +22,10 @@ from semlayer.backends.classical.masks import bbox, dilate
 from semlayer.types import Drawing, VisiblePart
 
 
+FRAME = 1
+"""Pixels of paper added around the canvas before segmenting (and cut off again)."""
+
+
 def find_faces(ink: np.ndarray, min_area: float) -> tuple[np.ndarray, np.ndarray]:
     """The white faces between strokes.
 
@@ -160,7 +164,10 @@ class ClassicalSegmenter:
 
                 raise TooManyParts(count, max_parts, at_least=at_least)
 
-        ink = drawing.ink
+        # Beyond the canvas lies paper: one pixel of it all round, so that ink drawn up to
+        # the edge (an outline from edge to edge, Bootstrap's square) is a stroke between
+        # a face and the background there, not a thick blob that sees one face only.
+        ink = np.pad(drawing.ink, FRAME)
         w = float(drawing.stroke_width)
 
         # 1. Faces between strokes; the border-touching region is the background.
@@ -228,6 +235,8 @@ class ClassicalSegmenter:
         part_map = np.zeros_like(seed_id)
         part_map[box] = np.where(ink2[box] | (crop > 0), crop[jy, jx], 0)
 
+        inner = (slice(FRAME, -FRAME), slice(FRAME, -FRAME))
+        part_map, white = part_map[inner], white[inner]
         parts: list[VisiblePart] = []
         for pid, kind in enumerate(kinds, start=1):
             mask = part_map == pid

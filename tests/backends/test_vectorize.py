@@ -647,3 +647,46 @@ def test_wide_corners_of_a_centre_line_with_a_repeated_vertex():
     out, corners = FitVectorizer()._sharpen_wide(pts, np.array([40], dtype=int), False, 30.0, support)
     assert np.all(np.any(np.diff(out, axis=0) != 0, axis=1))
     assert len(corners) >= 1 and np.all(corners < len(out))
+
+
+def test_a_page_outline_meeting_its_dog_ear_in_a_bitmap_has_no_spurs_poking_out():
+    """A page whose outline meets its dog-ear, as a 173 px bitmap (strokes 29 px wide on the
+    canvas): at the two junctions the outline's share of the ink thinned to a leg about a
+    stroke width long into the dog-ear's stroke, whose round cap painted past the ink
+    (fidelity 0.973). Each open stroke is now also drawn without such legs, which wins
+    where it draws the stroke's ink better."""
+    from tests.conftest import bitmap_decomposed, iou
+
+    icon, drawn, ink = bitmap_decomposed(
+        b'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 24 24" fill="none" stroke="#000" '
+        b'stroke-width="2" stroke-linecap="round" stroke-linejoin="round">'
+        b'<path d="M5 21h13a2 2 0 0 0 2-2V8l-5-5H7a2 2 0 0 0-2 2v4"/><path d="M15 3v3a2 2 0 0 0 2 2h3"/></svg>',
+        px=173,
+    )
+    opened = [layer for layer in icon.layers if layer.part.kind == "open"]
+    assert opened and all(layer.path.stats.get("dropped_spurs") for layer in opened)
+    assert iou(drawn, ink) > 0.978
+
+
+def test_only_short_legs_to_free_ends_are_spurs():
+    from semlayer.backends.vectorize import _without_spurs
+    from semlayer.geometry.skeleton import SkeletonGraph
+
+    line = lambda p, q: np.array([p, q], dtype=float)  # noqa: E731
+    nodes = np.array([[0.0, 0.0], [100.0, 0.0], [50.0, 0.0], [50.0, 10.0], [50.0, -60.0]])
+    graph = SkeletonGraph(nodes, (
+        (0, 2, line(nodes[0], nodes[2])), (2, 1, line(nodes[2], nodes[1])),
+        (2, 3, line(nodes[2], nodes[3])),  # 10 px from the junction to a free end
+    ))
+    bare, dropped = _without_spurs(graph, 15.0)
+    assert dropped == 1 and [(a, b) for a, b, _ in bare.edges] == [(0, 2), (2, 1)]
+    assert _without_spurs(graph, 9.0)[1] == 0  # longer than the limit: a leg of its own
+    # Three legs of one junction, all ending free: only the shortest goes (the junction
+    # is then a joint of the other two).
+    star = SkeletonGraph(nodes, (
+        (0, 2, line(nodes[0], nodes[2])), (2, 4, line(nodes[2], nodes[4])), (2, 3, line(nodes[2], nodes[3])),
+    ))
+    bare, dropped = _without_spurs(star, 100.0)
+    assert dropped == 1 and [(a, b) for a, b, _ in bare.edges] == [(0, 2), (2, 4)]
+    # A plain line has no junction, hence no spur.
+    assert _without_spurs(SkeletonGraph(nodes[:2], ((0, 1, line(nodes[0], nodes[1])),)), 1e9)[1] == 0

@@ -710,6 +710,13 @@ class FitVectorizer:
         graphs = [(plain, stats)]
         if trimmed_stats.get("trimmed_ends"):
             graphs.append((trimmed, trimmed_stats))
+        # Each also without its short spurs, where it has any: a leg from a junction to a
+        # free end no longer than SPUR_DROP widths is often a scrap of the neighbour's stroke
+        # at a junction (a page's dog-ear), whose round cap paints past the ink.
+        for graph, graph_stats in list(graphs):
+            bare, dropped = _without_spurs(graph, SPUR_DROP * w)
+            if dropped:
+                graphs.append((bare, dict(graph_stats, dropped_spurs=dropped)))
         # Each also with its junctions moved out to where straight legs' lines cross (an
         # arrow's tip), where any moves.
         for graph, graph_stats in list(graphs):
@@ -868,6 +875,31 @@ def _refine_graph(
         new[-1] = nodes[b]
         edges.append((a, b, new))
     return SkeletonGraph(nodes=nodes, edges=tuple(edges))
+
+
+SPUR_DROP = 1.5
+"""Legs from a junction to a free end up to this many stroke widths long are left out in
+one version of an open stroke's centre lines (:func:`_without_spurs`)."""
+
+
+def _without_spurs(graph: SkeletonGraph, max_length: float) -> tuple[SkeletonGraph, int]:
+    """``graph`` without its spurs (edges from a node of degree 3 or more to a free end,
+    at most ``max_length`` px of arc; the shortest first, while their junction keeps three
+    legs), and how many were dropped. The nodes stay (a junction left with two legs is
+    passed through like any other joint)."""
+    deg = graph.degree()
+    lengths = [float(np.sum(np.hypot(*np.diff(poly, axis=0).T))) if len(poly) > 1 else 0.0 for _, _, poly in graph.edges]
+    dropped: set[int] = set()
+    for k in np.argsort(lengths, kind="stable"):
+        a, b, _ = graph.edges[k]
+        free, joint = (b, a) if deg[b] == 1 else (a, b)
+        if lengths[k] <= max_length and deg[free] == 1 and deg[joint] >= 3:
+            dropped.add(int(k))
+            deg[joint] -= 1
+    if not dropped:
+        return graph, 0
+    edges = tuple(e for k, e in enumerate(graph.edges) if k not in dropped)
+    return SkeletonGraph(nodes=graph.nodes, edges=edges), len(dropped)
 
 
 def _euler_rings(graph: SkeletonGraph, chains: Sequence[np.ndarray | None]) -> list[np.ndarray]:

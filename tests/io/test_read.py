@@ -123,6 +123,26 @@ def test_dark_background_png_is_inverted_with_a_warning():
     assert any("dark background" in w for w in icon.warnings)
 
 
+def test_a_glyph_filling_the_frame_is_no_dark_background():
+    # Bootstrap's filled square as a bitmap: black up to the frame but for its rounded
+    # corners, a white detail inside. Read as light ink on dark it came out as the white
+    # detail alone (fidelity 0); the border is not dark all round.
+    yy, xx = np.mgrid[0:64, 0:64] + 0.5
+    corner = np.hypot(np.maximum(np.abs(xx - 32) - 22, 0), np.maximum(np.abs(yy - 32) - 22, 0))
+    img = np.where(corner > 10, 255, 0).astype(np.uint8)
+    img[28:36, 20:44] = 255  # a white bar inside
+    icon = read_icon(png_bytes(img))
+    assert icon.image[32, 10] > 0.9 and icon.image[32, 32] < 0.1 and icon.image[1, 1] < 0.1
+    assert not any("dark background" in w for w in icon.warnings)
+    # The same glyph black on a transparent background, drawn up to its frame all round.
+    rgba = np.zeros((64, 64, 4), np.uint8)
+    rgba[..., 3] = 255 - img
+    rgba[:, :, 3][:, :2] = rgba[:, :, 3][:, -2:] = 255  # ink along the whole border
+    icon = read_icon(png_bytes(rgba))
+    assert icon.image[32, 10] > 0.9 and icon.image[32, 32] < 0.1
+    assert not any("dark background" in w for w in icon.warnings)
+
+
 def _ring_coverage(size: int = 64) -> np.ndarray:
     """A square outline 4 px wide: 1 on the ink, 0 elsewhere."""
     cov = np.zeros((size, size), np.float32)

@@ -338,6 +338,9 @@ def _common_stroke_width(root) -> float | None:
 
 UNIFORM_RANGE = 0.2
 """Images whose ink coverage varies by less than this are uniform: nothing to decompose."""
+DARK_BORDER_SHARE = 0.9
+"""An opaque image is light ink on a dark background (inverted) when at least this share of
+its border is dark (and most of it is)."""
 LEVELS_BELOW = 0.9
 """Ink darker than the background by less than this (coloured or grey ink, a tinted
 background) is stretched so that the ink's core reads as full ink."""
@@ -349,7 +352,8 @@ def bitmap_coverage(rgba: np.ndarray) -> tuple[np.ndarray, list[str]]:
     - Colours are composited over white; the coverage is one minus the luminance.
     - Light ink on a transparent background (white icons for dark themes) composites to
       nothing over white: its alpha is the coverage then.
-    - A dark background is inverted (light ink on dark), with a warning.
+    - A dark background (an opaque image dark along at least :data:`DARK_BORDER_SHARE` of
+      its border, and mostly dark) is inverted (light ink on dark), with a warning.
     - Levels: the background (the border's median; where ink runs along most of the
       border, the median of the light pixels) reads as 0 and the ink's core (the
       90th percentile of the pixels past halfway to the darkest: black strokes around
@@ -368,7 +372,12 @@ def bitmap_coverage(rgba: np.ndarray) -> tuple[np.ndarray, list[str]]:
     if float(coverage.max() - coverage.min()) < UNIFORM_RANGE:
         raise InputError("image is uniform (no ink to decompose)")
     border = np.concatenate([coverage[0], coverage[-1], coverage[:, 0], coverage[:, -1]])
-    if float(np.median(border)) > 0.5 and float(coverage.mean()) > 0.6:
+    # A dark background is dark all round; a glyph drawn up to the frame (Bootstrap's
+    # filled square, its rounded corners light) is not, and neither is ink on a
+    # transparent background, whose transparent pixels are the paper.
+    transparent = float(alpha.min()) < 0.5
+    dark_all_round = float(np.count_nonzero(border > 0.5)) >= DARK_BORDER_SHARE * border.size
+    if dark_all_round and not transparent and float(coverage.mean()) > 0.6:
         coverage = 1.0 - coverage
         border = 1.0 - border
         warnings.append("image has a dark background; treated as light ink on dark, inverted")

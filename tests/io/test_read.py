@@ -143,6 +143,27 @@ def test_a_glyph_filling_the_frame_is_no_dark_background():
     assert not any("dark background" in w for w in icon.warnings)
 
 
+@pytest.mark.parametrize(
+    "inner, px", [("", 173), ('<rect x="8" y="8" width="8" height="8" rx="3"/>', 128)]
+)
+def test_a_half_opaque_disc_is_no_uneven_paper(inner, px):
+    # A duotone icon as a bitmap (solar's stop-circle-bold-duotone): a disc at half opacity,
+    # here alone or round a black square. The paper the lighting fit kept was only the
+    # corners round the disc, and the surface fitted to them bulged into the disc: it was
+    # "evened out" into a pale ring, and its rim into a hundred specks.
+    from semlayer.stages.rasterize import make_canvas, render_svg
+
+    svg = (
+        '<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 24 24">'
+        f'<circle cx="12" cy="12" r="10" opacity=".5"/>{inner}</svg>'
+    ).encode()
+    cov = render_svg(svg, make_canvas((0.0, 0.0, 24.0, 24.0), px))
+    icon = read_icon(png_bytes(((1 - cov) * 255).round().astype(np.uint8)))
+    assert not any("uneven paper" in w for w in icon.warnings)
+    disc = [float(icon.image[y, x]) for y, x in ((px // 2, px // 6), (px // 6, px // 2), (px // 4, px // 4))]
+    assert max(disc) - min(disc) < 0.01 and min(disc) >= 0.49  # one shade, all of it ink
+
+
 def _ring_coverage(size: int = 64) -> np.ndarray:
     """A square outline 4 px wide: 1 on the ink, 0 elsewhere."""
     cov = np.zeros((size, size), np.float32)

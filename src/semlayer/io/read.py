@@ -472,6 +472,10 @@ def even_paper(coverage: np.ndarray) -> tuple[np.ndarray, float | None]:
     misfit = values[keep] - fitted[keep]
     if float(np.sqrt(np.mean(misfit * misfit))) > PAPER_MISFIT:
         return coverage, None
+    # Nor is a surface that must dip below white paper to pass through the blocks it kept
+    # (some inside a half-opaque disc, some round it: a duotone icon's, fitted to 0.03).
+    if float(fitted.min()) < -PAPER_ABOVE:
+        return coverage, None
     def surface(y, x):  # the fitted quadratic at rows y and columns x (in [0, 1])
         y, x = 2.0 * y - 1.0, 2.0 * x - 1.0
         c0, c1, c2, c3, c4, c5 = coef
@@ -481,6 +485,11 @@ def even_paper(coverage: np.ndarray) -> tuple[np.ndarray, float | None]:
     coarse = surface(np.linspace(0.0, 1.0, 33), np.linspace(0.0, 1.0, 33))
     spread = float(coarse.max() - coarse.min())
     if spread < PAPER_UNEVEN or float(coarse.max()) > PAPER_DARKEST:
+        return coverage, None
+    # Nor is a surface darker anywhere than all the paper it kept: fitted to the paper
+    # round a large grey face only (a duotone icon's half-opaque disc), it bulges into
+    # the face, where it has no paper to follow.
+    if float(coarse.max()) > float(values[keep].max()) + PAPER_ABOVE:
         return coverage, None
     paper = surface((np.arange(h) + 0.5) / h, (np.arange(w) + 0.5) / w)
     bright = (1.0 - coverage) / (1.0 - paper)

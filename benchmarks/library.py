@@ -116,6 +116,7 @@ def sample_icons(icons_json: str, limit: int, seed: int) -> list[tuple[str, str]
     (all of them for 0), sorted by name: each icon's body in an SVG document of its view box."""
     data = json.load(open(icons_json, encoding="utf-8"))
     width, height = data.get("width", 16), data.get("height", 16)
+    left, top = data.get("left", 0), data.get("top", 0)
     names = sorted(data["icons"])
     if limit:
         random.Random(seed).shuffle(names)
@@ -123,8 +124,14 @@ def sample_icons(icons_json: str, limit: int, seed: int) -> list[tuple[str, str]
     out = []
     for name in names:
         icon = data["icons"][name]
-        view = f'{icon.get("left", 0)} {icon.get("top", 0)} {icon.get("width", width)} {icon.get("height", height)}'
-        out.append((name, f'<svg xmlns="http://www.w3.org/2000/svg" viewBox="{view}">{icon["body"]}</svg>'))
+        view = f'{icon.get("left", left)} {icon.get("top", top)} {icon.get("width", width)} {icon.get("height", height)}'
+        # Iconify's bodies use xlink:href without declaring it (its renderer adds the
+        # declaration, as the data sources' documents do).
+        out.append((
+            name,
+            f'<svg xmlns="http://www.w3.org/2000/svg" xmlns:xlink="http://www.w3.org/1999/xlink" '
+            f'viewBox="{view}">{icon["body"]}</svg>',
+        ))
     return out
 
 

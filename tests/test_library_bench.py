@@ -37,3 +37,20 @@ def test_a_png_whose_pixels_are_not_in_the_view_box_proportion(tmp_path, capsys)
     out = capsys.readouterr().out
     assert "1 icons, 0 failed" in out
     assert float(re.search(r"fidelity mean ([0-9.]+)", out).group(1)) > 0.9
+
+
+def test_a_body_that_uses_xlink_without_declaring_it_is_read(tmp_path):
+    """Iconify's bodies use ``xlink:href`` (a ``<use>`` of a gradient or a shape) without
+    declaring the prefix, which its renderer adds: logos' google-developers-icon was
+    failed as malformed XML."""
+    import json
+
+    from semlayer.pipeline import decompose
+
+    body = ('<defs><path id="b" d="M4 12a8 8 0 1 0 16 0a8 8 0 1 0-16 0" fill="none" stroke="currentColor" '
+            'stroke-width="2"/></defs><use xlink:href="#b"/>')
+    path = tmp_path / "icons.json"
+    path.write_text(json.dumps({"width": 24, "height": 24, "icons": {"ring": {"body": body}}}))
+    ((name, svg),) = load_benchmark("library").sample_icons(str(path), 0, 0)
+    icon = decompose(svg.encode())
+    assert name == "ring" and len(icon.layers) == 1

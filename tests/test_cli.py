@@ -337,3 +337,30 @@ def test_one_decompose_call_imports_neither_the_process_pool_nor_xml_sax(icon_fi
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert done.stdout.split("\n")[-2] == "0 []", done.stdout + done.stderr
     assert out.exists()
+
+
+def test_the_background_of_a_negative_tile_can_be_given(tmp_path, capsys):
+    # A white bar cut out of a black tile that fills the frame: read as light ink on dark
+    # it is the bar (with a warning that says how to keep the tile); --background light
+    # keeps the tile, a solid glyph with the bar as its hole.
+    import io
+
+    import numpy as np
+    from PIL import Image
+
+    img = np.zeros((96, 96), np.uint8)
+    img[40:56, 20:76] = 255
+    buf = io.BytesIO()
+    Image.fromarray(img).save(buf, format="PNG")
+    src = tmp_path / "tile.png"
+    src.write_bytes(buf.getvalue())
+    assert main(["decompose", str(src), "-o", str(tmp_path / "bar.svg")]) == 0
+    assert "--background light" in capsys.readouterr().err
+    assert main(["decompose", str(src), "-o", str(tmp_path / "tile.svg"), "--background", "light"]) == 0
+    assert "dark background" not in capsys.readouterr().err
+    from semlayer.bench import render_dark
+
+    bar, tile = (render_dark((tmp_path / f"{n}.svg").read_text()) for n in ("bar", "tile"))
+    assert 0.08 < bar.mean() < 0.12 and tile.mean() > 0.85  # the bar is 9.7 % of the frame
+    assert main(["decompose", str(src), "-o", str(tmp_path / "x.svg"), "--background", "grey"]) == 2
+    assert not (tmp_path / "x.svg").exists()

@@ -82,6 +82,10 @@ def _add_config_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--order", choices=("weighted", "paper"), help="ILP objective for the layer order")
     p.add_argument("--stroke-width", type=float, metavar="PX", help="stroke width in pixels of the 512 px silhouette (default: measured)")
     p.add_argument("--size", type=int, metavar="PX", help="silhouette size on the long side (default 512)")
+    p.add_argument(
+        "--background", choices=("auto", "light", "dark"),
+        help="a bitmap's paper: light (dark ink, never inverted), dark (light ink, inverted) or auto (default)",
+    )
     p.add_argument("-q", "--quiet", action="store_true", help="do not print warnings")
 
 
@@ -103,6 +107,8 @@ def _config_from_args(args: argparse.Namespace):
         if not 64 <= args.size <= 4096:
             raise InputError("--size must be between 64 and 4096")
         cfg = replace(cfg, raster=replace(cfg.raster, size=args.size))
+    if getattr(args, "background", None):
+        cfg = replace(cfg, raster=replace(cfg.raster, background=args.background))
     return cfg
 
 

@@ -20,6 +20,11 @@ class RasterConfig:
     max_input_bytes: int = 64 * 1024 * 1024
     stroke_width: float | None = None
     """Stroke width in pixels of the silhouette; ``None`` measures it on the input."""
+    background: Literal["auto", "light", "dark"] = "auto"
+    """A bitmap's paper: ``"auto"`` (light, unless the image is opaque and dark along its
+    border, see :func:`semlayer.io.read.bitmap_coverage`), ``"light"`` (dark ink: never
+    inverted; a negative tile, a white pictogram cut out of a black square, is then one solid
+    glyph) or ``"dark"`` (light ink on a dark background: always inverted)."""
 
 
 @dataclass(frozen=True)

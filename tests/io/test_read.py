@@ -164,6 +164,33 @@ def test_a_half_opaque_disc_is_no_uneven_paper(inner, px):
     assert max(disc) - min(disc) < 0.01 and min(disc) >= 0.49  # one shade, all of it ink
 
 
+def _negative_tile() -> np.ndarray:
+    """A white bar cut out of a black tile that fills the frame (grey levels, 64 x 64)."""
+    img = np.zeros((64, 64), np.uint8)
+    img[28:36, 16:48] = 255
+    return img
+
+
+def test_the_background_can_be_given():
+    from semlayer.config import RasterConfig
+
+    # A negative tile: dark all round, so it reads as light ink on dark unless told.
+    icon = read_icon(png_bytes(_negative_tile()))
+    assert icon.image[32, 32] > 0.9 and icon.image[4, 4] < 0.1
+    assert any("--background light" in w for w in icon.warnings)
+    icon = read_icon(png_bytes(_negative_tile()), config=RasterConfig(background="light"))
+    assert icon.image[32, 32] < 0.1 and icon.image[4, 4] > 0.9
+    assert not any("dark background" in w for w in icon.warnings)
+    # A ring on white paper, read as light ink on dark as asked: its paper is the ink.
+    cov = _ring_coverage()
+    icon = read_icon(png_bytes(((1 - cov) * 255).astype(np.uint8)), config=RasterConfig(background="dark"))
+    assert icon.image[2, 2] > 0.9 and icon.image[17, 17] < 0.1
+    with pytest.raises(ValueError, match="background"):
+        from semlayer.io.read import bitmap_coverage
+
+        bitmap_coverage(np.ones((8, 8, 4), np.float32), "grey")
+
+
 def _ring_coverage(size: int = 64) -> np.ndarray:
     """A square outline 4 px wide: 1 on the ink, 0 elsewhere."""
     cov = np.zeros((size, size), np.float32)

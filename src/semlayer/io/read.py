@@ -346,7 +346,7 @@ LEVELS_BELOW = 0.9
 background) is stretched so that the ink's core reads as full ink."""
 
 
-def bitmap_coverage(rgba: np.ndarray) -> tuple[np.ndarray, list[str]]:
+def bitmap_coverage(rgba: np.ndarray, background: str = "auto") -> tuple[np.ndarray, list[str]]:
     """Ink coverage in [0, 1] ``(H, W)`` of an RGBA image (floats in [0, 1]), and warnings.
 
     - Colours are composited over white; the coverage is one minus the luminance.
@@ -360,14 +360,22 @@ def bitmap_coverage(rgba: np.ndarray) -> tuple[np.ndarray, list[str]]:
       large dark grey fills still read as black) as 1, when they are less than
       :data:`LEVELS_BELOW` apart: blue ink, grey ink, scans on tinted paper.
 
+    ``background``: ``"auto"`` as above, ``"light"`` never inverts, ``"dark"`` always does
+    (light ink on dark; light ink on a transparent background is read by its opacity either
+    way) (:attr:`semlayer.config.RasterConfig.background`).
+
     Raises :class:`~semlayer.errors.InputError` when no ink stands out of the background.
     """
     lum = rgba[..., 0] * 0.2126 + rgba[..., 1] * 0.7152 + rgba[..., 2] * 0.0722
     alpha = rgba[..., 3]
     coverage = 1.0 - (lum * alpha + (1.0 - alpha))  # composited over white
     warnings: list[str] = []
+    if background not in ("auto", "light", "dark"):
+        raise ValueError(f"background must be 'auto', 'light' or 'dark', got {background!r}")
+    from_alpha = False
     if float(coverage.max() - coverage.min()) < UNIFORM_RANGE and float(alpha.max() - alpha.min()) >= UNIFORM_RANGE:
         coverage = alpha.copy()
+        from_alpha = True
         warnings.append("light ink on a transparent background; its opacity is read as the ink")
     if float(coverage.max() - coverage.min()) < UNIFORM_RANGE:
         raise InputError("image is uniform (no ink to decompose)")
@@ -377,10 +385,15 @@ def bitmap_coverage(rgba: np.ndarray) -> tuple[np.ndarray, list[str]]:
     # transparent background, whose transparent pixels are the paper.
     transparent = float(alpha.min()) < 0.5
     dark_all_round = float(np.count_nonzero(border > 0.5)) >= DARK_BORDER_SHARE * border.size
-    if dark_all_round and not transparent and float(coverage.mean()) > 0.6:
+    if background == "dark" and not from_alpha:
         coverage = 1.0 - coverage
         border = 1.0 - border
-        warnings.append("image has a dark background; treated as light ink on dark, inverted")
+    elif background == "auto" and dark_all_round and not transparent and float(coverage.mean()) > 0.6:
+        coverage = 1.0 - coverage
+        border = 1.0 - border
+        warnings.append(
+            "image has a dark background; treated as light ink on dark, inverted (--background light keeps it)"
+        )
     coverage, spread = even_paper(coverage)
     if spread is not None:
         border = np.concatenate([coverage[0], coverage[-1], coverage[:, 0], coverage[:, -1]])
@@ -558,7 +571,7 @@ def _read_bitmap(data: bytes, config: RasterConfig, *, formats: tuple[str, ...] 
         raise InputError(f"not a readable image (not {_format_names(formats)} data, or cut short before its header ends)") from None
     except (OSError, SyntaxError, ValueError) as exc:
         raise InputError(f"not a readable image ({exc})") from None
-    coverage, warnings = bitmap_coverage(rgba)
+    coverage, warnings = bitmap_coverage(rgba, config.background)
     for message in dict.fromkeys(" ".join(str(c.message).split()) for c in caught):
         warnings.append(f"bitmap reader: {message}"[:200])
     return SourceIcon(

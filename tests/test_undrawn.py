@@ -163,7 +163,6 @@ def test_a_bitmap_pixel_sets_the_least_thickness_of_a_piece():
     from PIL import Image
 
     from semlayer.io.read import read_icon
-    from semlayer.pipeline import _source_pixel
     from semlayer.stages.rasterize import rasterize
 
     def png(size):
@@ -173,9 +172,9 @@ def test_a_bitmap_pixel_sets_the_least_thickness_of_a_piece():
         Image.fromarray(img).save(buf, format="PNG")
         return buf.getvalue()
 
-    assert _source_pixel(rasterize(read_icon(SVG.encode()))) == 1.0
-    assert _source_pixel(rasterize(read_icon(png(512)))) == 1.0
-    assert abs(_source_pixel(rasterize(read_icon(png(24)))) - 512 / 24) < 1e-9
+    assert rasterize(read_icon(SVG.encode())).source_pixel == 1.0
+    assert rasterize(read_icon(png(512))).source_pixel == 1.0
+    assert abs(rasterize(read_icon(png(24))).source_pixel - 512 / 24) < 1e-9
 
 
 def test_strokes_overshooting_a_corner_keep_their_ends():

@@ -208,7 +208,7 @@ thick. With 0.5 and 0.5 lucide lost them all (its 200-icon sample: fidelity 99.7
 overshoots); the 6 px tuning cases (``cache/tune6``) do not change. Rings for the part
 holding a piece are drawn only where they cover no more paper than ink
 (:data:`UNDRAWN_OVERPAINT`): lower thresholds find pieces of solid glyphs too. Pieces must also be
-a pixel of an input bitmap thick (:func:`_source_pixel`): lucide as 24 px PNGs, upsampled 21
+a pixel of an input bitmap thick (:attr:`semlayer.types.Drawing.source_pixel`): lucide as 24 px PNGs, upsampled 21
 times, lost 0.04 points of fidelity to rings drawn along blurred edges without it."""
 
 
@@ -340,15 +340,6 @@ def _straight_stub(drawing, piece):
     return VectorPath(subpaths=(user,), closed=True, stats={"backend": "straight stub", "nodes": 2, "subpaths": 1})
 
 
-def _source_pixel(drawing) -> float:
-    """Canvas pixels per pixel of the input bitmap (1 for SVG input)."""
-    image = drawing.source.image
-    if drawing.source.kind != "raster" or image is None or image.ndim < 2 or min(image.shape[:2]) == 0:
-        return 1.0
-    h, w = image.shape[:2]
-    return max(1.0, drawing.canvas.width / w, drawing.canvas.height / h)
-
-
 def _undrawn_ink_layers(drawing, layers: tuple[Layer, ...], vectorizer) -> tuple[Layer, ...]:
     """``layers`` with the pieces of the drawing's ink that rendering them leaves out drawn
     too, as centre-line rings of a part's path (walked forth and back, so they add no fill).
@@ -382,7 +373,7 @@ def _undrawn_ink_layers(drawing, layers: tuple[Layer, ...], vectorizer) -> tuple
     if np.count_nonzero(missing) < UNDRAWN_MIN_AREA * w * w:
         return layers
     # A piece thinner than a pixel of the input bitmap is not a feature but its blur.
-    core = erode(missing, max(UNDRAWN_MIN_THICKNESS * w, _source_pixel(drawing)) / 2.0)
+    core = erode(missing, max(UNDRAWN_MIN_THICKNESS * w, drawing.source_pixel) / 2.0)
     labels, n = ndimage.label(missing, structure=np.ones((3, 3), bool))
     fit = FitVectorizer()
     paper = ~dilate(drawing.ink, 1.0)

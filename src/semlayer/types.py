@@ -84,6 +84,16 @@ class Drawing:
     def shape(self) -> tuple[int, int]:
         return self.ink.shape  # type: ignore[return-value]
 
+    @property
+    def source_pixel(self) -> float:
+        """Canvas pixels per pixel of the input bitmap (1 for SVG input, and for a bitmap
+        at least as large as the canvas)."""
+        image = self.source.image
+        if self.source.kind != "raster" or image is None or image.ndim < 2 or min(image.shape[:2]) == 0:
+            return 1.0
+        h, w = image.shape[:2]
+        return max(1.0, self.canvas.width / w, self.canvas.height / h)
+
 
 @dataclass(frozen=True)
 class VisiblePart:

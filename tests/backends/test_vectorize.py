@@ -690,3 +690,27 @@ def test_only_short_legs_to_free_ends_are_spurs():
     assert dropped == 1 and [(a, b) for a, b, _ in bare.edges] == [(0, 2), (2, 4)]
     # A plain line has no junction, hence no spur.
     assert _without_spurs(SkeletonGraph(nodes[:2], ((0, 1, line(nodes[0], nodes[1])),)), 1e9)[1] == 0
+
+
+LINE_ICON = (
+    b'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 24 24" fill="none" stroke="#000" '
+    b'stroke-width="2" stroke-linecap="round" stroke-linejoin="round">%s</svg>'
+)
+
+
+def test_a_grid_in_a_small_bitmap_keeps_its_cells_corners_sharp():
+    """A table (a rounded square cut into six cells) as a 24 px bitmap, upsampled 21 times:
+    the upsampling rounds each cell's corners over most of a bitmap pixel beyond the half
+    stroke that the outline's offset adds, and the turn, measured over one corner window,
+    came out near 64 degrees for a right angle, so the sharpening cut too little of the arc.
+    Where the cells meet the frame their round corners left notches in its edge (fidelity
+    0.962)."""
+    from tests.conftest import bitmap_decomposed, iou
+
+    icon, drawn, ink = bitmap_decomposed(
+        LINE_ICON % b'<path d="M12 3v18"/><rect width="18" height="18" x="3" y="3" rx="2"/><path d="M3 9h18M3 15h18"/>',
+        px=24,
+    )
+    assert len(icon.layers) == 6
+    assert iou(drawn, ink) > 0.975
+

@@ -34,6 +34,7 @@ from semlayer.geometry.contours import (
 )
 from semlayer.geometry.polyline import (
     CORNER_ANGLE_DEG,
+    cumulative_length,
     dedupe,
     detect_corners,
     sharpen_corners,
@@ -67,6 +68,15 @@ CORNER_WINDOW = 2.5
 OUTLINE_CORNER_WINDOW = 0.9
 """Completed outline rings: corner window in stroke widths (their corners are arcs of radius
 ``w / 2``, about 0.8 w long for a right angle)."""
+OUTLINE_TURN_SPAN = 2.0
+"""A corner's turn, which sets how much of the arc the sharpening cuts, is measured over this
+many corner windows on each side: over one, the chords to the window's ends still lie partly
+on the arc: a right angle of lucide's table as a 48 px PNG measured 64 degrees, and its
+cells' corners stayed rounded (fidelity 0.969; 0.986 with this and the next)."""
+OUTLINE_CORNER_BLUR = 0.75
+"""A bitmap upsampled to the canvas rounds the sharp corners of its faces over about this
+many of its pixels (lucide's table at 48 px: 7 canvas pixels of 10.7), so a corner's arc
+has that much more radius than half the stroke width (:attr:`Drawing.source_pixel`)."""
 MERGE_TOLERANCE = 0.5
 """Fitted neighbours are merged where one cubic stays within this of both: the fit's
 tolerance holds per vertex, and its greedy splits leave more nodes than potrace needs. On
@@ -296,7 +306,7 @@ class FitVectorizer:
             # (a stroke shared with a neighbour below is half that neighbour's).
             support = part.amodal | drawing.ink
             subpaths = [
-                self._fit_polyline(np.asarray(p, np.float64), closed, stats, width=w, support=support)
+                self._fit_polyline(np.asarray(p, np.float64), closed, stats, width=w, support=support, blur=drawing.source_pixel)
                 for p in part.outline
             ]
             subpaths = [s for s in subpaths if s is not None]
@@ -536,6 +546,7 @@ class FitVectorizer:
         allow_dot: bool = True,
         width: float | None = None,
         support: np.ndarray | None = None,
+        blur: float = 0.0,
     ) -> np.ndarray | None:
         """Fit a pixel polyline: a given outline (``noisy=False``: fitted as it is, within
         the tolerance) or a skeleton centre line (``noisy=True``: a staircase of pixel
@@ -543,7 +554,9 @@ class FitVectorizer:
         single point gives a dot (``allow_dot``) or ``None``. ``support``: the region (bool,
         canvas pixels) that the outline's stroke of ``width`` should paint, which its
         sharpened corners must hold (:func:`_sharpen_held`); given both, a centre line's
-        corners are also looked for over the stroke's width (:meth:`_sharpen_wide`)."""
+        corners are also looked for over the stroke's width (:meth:`_sharpen_wide`). ``blur``:
+        canvas pixels per pixel of an input bitmap, whose upsampling rounds the corners of
+        an outline by a share of them (:data:`OUTLINE_CORNER_BLUR`)."""
         if closed and len(poly) > 2 and np.all(poly[0] == poly[-1]):
             poly = poly[:-1]
         pts = dedupe(poly, closed=closed)
@@ -579,8 +592,12 @@ class FitVectorizer:
             window = self.corner_window if width is None else max(self.corner_window, OUTLINE_CORNER_WINDOW * width)
             corners = detect_corners(pts, window, closed=closed, min_angle_deg=self.corner_angle)
             if len(corners) and self.sharpen and width is not None:
-                turn = turning_angles(pts, window, closed=closed)[corners]
-                cut = np.clip(0.5 * width * np.tan(turn / 2.0) + 1.0, 1.0, 2.0 * width)
+                span = OUTLINE_TURN_SPAN * window
+                if closed:
+                    span = min(span, cumulative_length(pts, closed=True)[-1] / 5.0)
+                turn = turning_angles(pts, span, closed=closed)[corners]
+                radius = 0.5 * width + OUTLINE_CORNER_BLUR * blur
+                cut = np.clip(radius * np.tan(turn / 2.0) + 1.0, 1.0, 2.0 * width)
                 depth = None if support is None else (lambda q: np.minimum(_depth_in(support, q, width), width))
                 pts, corners, _ = _sharpen_held(pts, corners, cut, closed=closed, depth=depth, half_width=width / 2.0)
             tangents, _ = polyline_frame(pts, closed=closed, corners=corners)

@@ -714,3 +714,13 @@ def test_a_grid_in_a_small_bitmap_keeps_its_cells_corners_sharp():
     assert len(icon.layers) == 6
     assert iou(drawn, ink) > 0.975
 
+
+def test_a_junction_whose_third_leg_is_short_is_moved_to_where_the_legs_cross():
+    """A K as a 24 px bitmap: its upper arm runs on past the lower arm's junction to the
+    stem for less than two stroke widths, too short a leg to read, so the stem's junction
+    stayed where thinning puts it, in the arm's bend, and the stem bent toward it (fidelity
+    0.971)."""
+    from tests.conftest import bitmap_decomposed, iou
+
+    icon, drawn, ink = bitmap_decomposed(LINE_ICON % b'<path d="M17 4L6 15m0 5V4m3 8l8 8"/>', px=24)
+    assert iou(drawn, ink) > 0.978

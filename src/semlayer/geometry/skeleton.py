@@ -568,6 +568,12 @@ the blob where the strokes meeting there overlap, and near enough to be its last
 stretch. Thinning bends an arrow's head strokes toward the junction over most of a stroke
 width: read from 0.75 widths, lucide's arrow-up-down as a 256 px PNG had its tips moved
 only 19 of 26 px out (IoU 0.958; from 1.0 widths, 0.980)."""
+SHARPEN_LEG_MIN = 1.5
+"""A leg shorter than this (stroke widths) is not read; a shorter one than ``SHARPEN_FAR`` is
+read up to its end. The stroke that a K's upper arm sends on to its stem, past the lower
+arm's junction, is 1.76 widths long in lucide's letter-k as a 48 px PNG: with no leg but the
+stem's two, that junction stayed where thinning puts it, in the arm's bend (fidelity 0.971;
+0.975 read from 1.5)."""
 SHARPEN_MAX_SHIFT = 1.5
 """A junction moves at most this far (stroke widths) to where its legs' lines cross."""
 
@@ -618,7 +624,7 @@ def sharpen_junctions(graph: SkeletonGraph, distance: np.ndarray, half_width: fl
                 ends.append((k, side, pts, s))
         legs = []
         for k, side, pts, s in ends:
-            if s[-1] < SHARPEN_FAR * w:
+            if s[-1] < SHARPEN_LEG_MIN * w:
                 continue
             seg = pts[(s >= SHARPEN_NEAR * w) & (s <= SHARPEN_FAR * w)]
             if len(seg) < 3:

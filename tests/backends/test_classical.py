@@ -790,3 +790,32 @@ def test_a_hull_chord_does_not_paint_the_notch_beside_a_roof():
     # Before, the chords painted 4,697 pixels of background (fidelity 0.885).
     assert np.count_nonzero(drawn & ~ink) < 0.02 * np.count_nonzero(ink)
     assert iou(drawn, ink) > 0.97
+
+
+def test_an_upsampled_bitmaps_outline_follows_the_middle_of_its_stroke():
+    """A bell as a 48 px bitmap: upsampling puts the 0.5 level of its face's edge up to two
+    canvas pixels off the drawn edge, and half the stroke width from there put the outline
+    as far off the stroke's middle (fidelity 0.950). Halfway to the stroke's far edge it
+    lies within what strays on both edges."""
+    from semlayer.backends.classical import shapes as geo
+    from semlayer.backends.classical.complete import _midline_offsets
+    from tests.conftest import bitmap_decomposed, iou
+
+    _, drawn, ink = bitmap_decomposed(
+        b'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 24 24" fill="none" stroke="#000" '
+        b'stroke-width="2" stroke-linecap="round" stroke-linejoin="round"><path d="M10.268 21a2 2 0 0 0 '
+        b'3.464 0m-10.47-5.674A1 1 0 0 0 4 17h16a1 1 0 0 0 .74-1.673C19.41 13.956 18 12.499 18 8A6 6 0 0 0 6 '
+        b'8c0 4.499-1.411 5.956-2.738 7.326"/></svg>',
+        px=48,
+    )
+    assert iou(drawn, ink) > 0.958
+    # The offsets themselves: a ring stroke 10 px wide, read as if 8 px were the width.
+    yy, xx = np.mgrid[0:100, 0:100] + 0.5
+    r = np.hypot(xx - 50, yy - 50)
+    coverage = np.clip(35.5 - r, 0.0, 1.0) * np.clip(r - 24.5, 0.0, 1.0)  # ink from 25 to 35
+    t = np.linspace(0.0, 2 * np.pi, 200, endpoint=False)
+    edge = np.stack([50 + 25 * np.cos(t), 50 + 25 * np.sin(t)], axis=1)
+    if geo.signed_area(edge) < 0:
+        edge = edge[::-1]
+    assert np.allclose(_midline_offsets(edge, coverage, 9.0), 5.0, atol=0.3)  # within 25 % of 9
+    assert np.allclose(_midline_offsets(edge, coverage, 6.0), 3.0)  # 10 px is no 6 px stroke

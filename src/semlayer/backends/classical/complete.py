@@ -81,6 +81,48 @@ PIN_VOTES = 1.0
 over the votes the other way, which are dropped."""
 
 
+RESAMPLE_STEP = 0.75
+"""Spacing (px) of a face's boundary before it is offset to the centre line."""
+MIDLINE_BLUR = 2.0
+"""Bitmaps upsampled at least this many times get the stroke's midline as the centre line
+around a face (:func:`_midline_offsets`): the 0.5 level of an upsampled bitmap strays by a
+good share of its pixels from the drawn edge (lucide's bell as a 48 px PNG: 80 % of its
+inner edge lay 19.1 to 22.5 px from the true centre line, for a half width of 21.4; fidelity
+0.950, 0.963 with the midline), and the middle
+between the face's edge and the stroke's far edge halves what strays on both. A crisp
+rendering's edge is exact: there the far edge adds only the noise of where strokes meet
+(``cache/train6``, SVG input: order 89.02 -> 88.73 with it)."""
+MIDLINE_TOLERANCE = 0.25
+"""A cross-section whose width is further than this share from the stroke width (where
+another stroke meets or merges with it) keeps half the stroke width."""
+
+
+def _midline_offsets(edge: np.ndarray, coverage: np.ndarray, w: float) -> np.ndarray:
+    """Per vertex of ``edge`` (a face's boundary, positive area, pixel units), half the width
+    of the ink across it along its outward normal: where the coverage falls back below 0.5,
+    read in quarter pixels, or half of ``w`` where that width is not within
+    :data:`MIDLINE_TOLERANCE` of ``w``; then a running median over half a stroke width of
+    arc, so that single sections where strokes meet do not bend the line."""
+    from scipy import ndimage as ndi
+
+    t = geo.tangents_closed(edge, 4)
+    normal = np.stack([t[:, 1], -t[:, 0]], axis=1)
+    step = 0.25
+    steps = np.arange(step, (1.0 + MIDLINE_TOLERANCE) * w + 1.0, step)
+    q = edge[:, None, :] + normal[:, None, :] * steps[None, :, None]
+    cov = ndi.map_coordinates(coverage.astype(np.float64), [q[..., 1] - 0.5, q[..., 0] - 0.5], order=1, cval=0.0)
+    below = cov < 0.5
+    rows = np.arange(len(edge))
+    first = np.argmax(below, axis=1)
+    found = below[rows, first] & (first > 0)
+    j = np.maximum(first, 1)
+    before, after = cov[rows, j - 1], cov[rows, j]
+    width = steps[j - 1] + step * (before - 0.5) / np.maximum(before - after, 1e-9)
+    half = np.where(found & (np.abs(width - w) < MIDLINE_TOLERANCE * w), width / 2.0, w / 2.0)
+    size = max(3, int(round(w / 2.0 / RESAMPLE_STEP)) | 1)
+    return ndi.median_filter(half, size=size, mode="wrap")
+
+
 @dataclass(frozen=True)
 class ClassicalCompleter:
     smooth_angle: float = 25.0
@@ -238,7 +280,7 @@ class ClassicalCompleter:
             if p.kind != "closed":
                 continue
             face = p.face if p.face is not None else (p.mask & white)
-            c = self._contour(i, face, part_map, drawing.coverage, white, w)
+            c = self._contour(i, face, part_map, drawing.coverage, white, w, blur=drawing.source_pixel)
             if c is not None:
                 contours[i] = c
 
@@ -433,7 +475,10 @@ class ClassicalCompleter:
         contours = {}
         for i, p in enumerate(parts):
             if p.kind == "closed":
-                c = self._contour(i, p.face if p.face is not None else (p.mask & white), part_map, drawing.coverage, white, w)
+                c = self._contour(
+                    i, p.face if p.face is not None else (p.mask & white), part_map, drawing.coverage, white, w,
+                    blur=drawing.source_pixel,
+                )
                 if c is not None:
                     contours[i] = c
         out = {name: np.zeros((n, n)) for name in ("enclosure", "junction", "continuation")}
@@ -447,10 +492,14 @@ class ClassicalCompleter:
 
     # -- 1 ---------------------------------------------------------------------------
     def _contour(
-        self, i: int, face: np.ndarray, part_map: np.ndarray, coverage: np.ndarray, white: np.ndarray, w: float
+        self, i: int, face: np.ndarray, part_map: np.ndarray, coverage: np.ndarray, white: np.ndarray, w: float,
+        *, blur: float = 1.0,
     ) -> _Contour | None:
         """The centre line of the stroke around ``face``: the face's sub-pixel boundary (the
-        0.5 level of the ink coverage) offset outward by half the stroke width."""
+        0.5 level of the ink coverage) offset outward by half the stroke width, or, for a
+        bitmap upsampled at least :data:`MIDLINE_BLUR` times (``blur``: canvas pixels per pixel
+        of it), by half the stroke's own width where it is within :data:`MIDLINE_TOLERANCE`
+        of the stroke width (:func:`_midline_offsets`)."""
         from skimage.measure import find_contours
 
         if not face.any():
@@ -477,8 +526,8 @@ class ClassicalCompleter:
         if geo.signed_area(edge) < 0:
             edge = edge[::-1]
         holes = sum(1 for a in areas if a > 2.0) > 1
-        edge = geo.resample_closed(edge, 0.75)
-        outer = geo.offset_closed(edge, w / 2.0)
+        edge = geo.resample_closed(edge, RESAMPLE_STEP)
+        outer = geo.offset_closed(edge, _midline_offsets(edge, coverage, w) if blur >= MIDLINE_BLUR else w / 2.0)
         if len(outer) < 8:
             return None
         outer = geo.resample_closed(outer, 1.0)

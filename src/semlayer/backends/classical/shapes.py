@@ -47,8 +47,9 @@ def tangents_closed(ring: np.ndarray, span: int = 2) -> np.ndarray:
     return d / np.maximum(n, 1e-12)
 
 
-def offset_closed(ring: np.ndarray, distance: float) -> np.ndarray:
-    """Offset a closed polyline of positive signed area outward by ``distance``.
+def offset_closed(ring: np.ndarray, distance: float | np.ndarray) -> np.ndarray:
+    """Offset a closed polyline of positive signed area outward by ``distance`` (a number, or
+    one per vertex).
 
     Vertices move along their outward normals; where the offset folds over itself (a
     concave corner tighter than ``distance``), the vertices that come nearer than
@@ -56,12 +57,13 @@ def offset_closed(ring: np.ndarray, distance: float) -> np.ndarray:
     """
     t = tangents_closed(ring, 1)
     normal = np.stack([t[:, 1], -t[:, 0]], axis=1)
-    out = ring + distance * normal
+    dist = np.asarray(distance, dtype=np.float64)
+    out = ring + (dist[:, None] if dist.ndim else dist) * normal
     n = len(ring)
-    if n < 4 or distance <= 0:
+    if n < 4 or dist.max() <= 0:
         return out
     step = float(np.median(np.linalg.norm(np.diff(ring, axis=0), axis=1))) or 1.0
-    m = int(np.ceil(2.5 * distance / step)) + 2
+    m = int(np.ceil(2.5 * float(dist.max()) / step)) + 2
     m = min(m, n // 2)
     idx = (np.arange(n)[:, None] + np.arange(-m, m + 1)[None, :]) % n
     d = np.linalg.norm(out[:, None, :] - ring[idx], axis=2).min(axis=1)

@@ -819,3 +819,21 @@ def test_an_upsampled_bitmaps_outline_follows_the_middle_of_its_stroke():
         edge = edge[::-1]
     assert np.allclose(_midline_offsets(edge, coverage, 9.0), 5.0, atol=0.3)  # within 25 % of 9
     assert np.allclose(_midline_offsets(edge, coverage, 6.0), 3.0)  # 10 px is no 6 px stroke
+
+
+def test_the_midline_of_an_outline_drawn_up_to_the_frame_reaches_the_frame():
+    """A rounded square outline drawn up to the edge of its 16-unit frame, as a 173 px
+    bitmap: past the canvas the coverage was read as 0 from the last pixel's centre on, the
+    stroke's far edge came half a pixel short of the frame, and the outline sat that much
+    inside (fidelity 0.953)."""
+    from tests.conftest import bitmap_decomposed, iou
+
+    icon, drawn, ink = bitmap_decomposed(
+        b'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 16 16"><path d="M14 1a1 1 0 0 1 1 1v12a1 1 '
+        b'0 0 1-1 1H2a1 1 0 0 1-1-1V2a1 1 0 0 1 1-1zM2 0a2 2 0 0 0-2 2v12a2 2 0 0 0 2 2h12a2 2 0 0 0 2-2V2a2 '
+        b'2 0 0 0-2-2z"/></svg>',
+        px=173,
+        view_box=(0.0, 0.0, 16.0, 16.0),
+    )
+    assert len(icon.layers) == 1
+    assert iou(drawn, ink) > 0.99

@@ -102,7 +102,9 @@ def _midline_offsets(edge: np.ndarray, coverage: np.ndarray, w: float) -> np.nda
     of the ink across it along its outward normal: where the coverage falls back below 0.5,
     read in quarter pixels, or half of ``w`` where that width is not within
     :data:`MIDLINE_TOLERANCE` of ``w``; then a running median over half a stroke width of
-    arc, so that single sections where strokes meet do not bend the line."""
+    arc, so that single sections where strokes meet do not bend the line. Beyond the canvas
+    the coverage is paper, met halfway past the last pixel (an outline drawn up to the frame,
+    as Bootstrap's square: read as 0 there, the stroke measured half a pixel short)."""
     from scipy import ndimage as ndi
 
     t = geo.tangents_closed(edge, 4)
@@ -110,7 +112,7 @@ def _midline_offsets(edge: np.ndarray, coverage: np.ndarray, w: float) -> np.nda
     step = 0.25
     steps = np.arange(step, (1.0 + MIDLINE_TOLERANCE) * w + 1.0, step)
     q = edge[:, None, :] + normal[:, None, :] * steps[None, :, None]
-    cov = ndi.map_coordinates(coverage.astype(np.float64), [q[..., 1] - 0.5, q[..., 0] - 0.5], order=1, cval=0.0)
+    cov = ndi.map_coordinates(coverage.astype(np.float64), [q[..., 1] - 0.5, q[..., 0] - 0.5], order=1, mode="grid-constant", cval=0.0)
     below = cov < 0.5
     rows = np.arange(len(edge))
     first = np.argmax(below, axis=1)

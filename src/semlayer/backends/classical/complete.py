@@ -100,7 +100,7 @@ another stroke meets or merges with it) keeps half the stroke width."""
 def _midline_offsets(edge: np.ndarray, coverage: np.ndarray, w: float) -> np.ndarray:
     """Per vertex of ``edge`` (a face's boundary, positive area, pixel units), half the width
     of the ink across it along its outward normal: where the coverage falls back below 0.5,
-    read in quarter pixels, or half of ``w`` where that width is not within
+    read in half pixels, or half of ``w`` where that width is not within
     :data:`MIDLINE_TOLERANCE` of ``w``; then a running median over half a stroke width of
     arc, so that single sections where strokes meet do not bend the line. Beyond the canvas
     the coverage is paper, met halfway past the last pixel (an outline drawn up to the frame,
@@ -109,14 +109,27 @@ def _midline_offsets(edge: np.ndarray, coverage: np.ndarray, w: float) -> np.nda
 
     t = geo.tangents_closed(edge, 4)
     normal = np.stack([t[:, 1], -t[:, 0]], axis=1)
-    step = 0.25
-    steps = np.arange(step, (1.0 + MIDLINE_TOLERANCE) * w + 1.0, step)
-    q = edge[:, None, :] + normal[:, None, :] * steps[None, :, None]
-    cov = ndi.map_coordinates(coverage.astype(np.float64), [q[..., 1] - 0.5, q[..., 0] - 0.5], order=1, mode="grid-constant", cval=0.0)
+    reach = (1.0 + MIDLINE_TOLERANCE) * w + 2.0
+    h, wd = coverage.shape
+    lo = np.clip(np.floor(edge.min(axis=0) - reach).astype(int), 0, [wd, h])
+    hi = np.clip(np.ceil(edge.max(axis=0) + reach).astype(int) + 1, 0, [wd, h])
+    field = coverage[lo[1] : hi[1], lo[0] : hi[0]].astype(np.float64)  # every sample, or the canvas's edge
+
+    def sample(steps: np.ndarray) -> np.ndarray:
+        q = edge[:, None, :] + normal[:, None, :] * steps[None, :, None] - lo
+        return ndi.map_coordinates(field, [q[..., 1] - 0.5, q[..., 0] - 0.5], order=1, mode="grid-constant", cval=0.0)
+
+    # Only a far edge within the tolerance counts: the ink must hold up to its near end
+    # (looked at every 2 px), and the far edge is read in half pixels beyond.
+    start = max(1.0, (1.0 - MIDLINE_TOLERANCE) * w - 1.0)
+    held = (sample(np.arange(1.0, start, 2.0)) >= 0.5).all(axis=1) if start > 1.0 else np.ones(len(edge), bool)
+    step = 0.5
+    steps = np.arange(start, (1.0 + MIDLINE_TOLERANCE) * w + 1.0 + step, step)
+    cov = sample(steps)
     below = cov < 0.5
     rows = np.arange(len(edge))
     first = np.argmax(below, axis=1)
-    found = below[rows, first] & (first > 0)
+    found = held & below[rows, first] & (first > 0)
     j = np.maximum(first, 1)
     before, after = cov[rows, j - 1], cov[rows, j]
     width = steps[j - 1] + step * (before - 0.5) / np.maximum(before - after, 1e-9)

@@ -63,6 +63,15 @@ class SourceIcon:
     warnings: tuple[str, ...] = ()
 
 
+UPSAMPLED = 2.0
+"""A bitmap upsampled at least this many times to the canvas (:attr:`Drawing.source_pixel`)
+has its edges and corners blurred over several canvas pixels: from here on the completer
+takes the stroke's midline as the centre line round a face
+(:func:`semlayer.backends.classical.complete._midline_offsets`) and the vectorizer gives an
+outline's corners the upsampling's rounding
+(:data:`semlayer.backends.vectorize.OUTLINE_CORNER_BLUR`)."""
+
+
 @dataclass(frozen=True)
 class Drawing:
     """Step 1 output: the binary silhouette of the ink and what is known about it."""

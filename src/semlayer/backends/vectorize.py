@@ -51,7 +51,7 @@ from semlayer.geometry.skeleton import (
     sharpen_junctions,
     skeleton_graph,
 )
-from semlayer.types import AmodalPart, Drawing, VectorPath
+from semlayer.types import UPSAMPLED, AmodalPart, Drawing, VectorPath
 
 # ---------------------------------------------------------------------------------------
 # Tolerances and defaults (pixels unless stated)
@@ -69,14 +69,17 @@ OUTLINE_CORNER_WINDOW = 0.9
 """Completed outline rings: corner window in stroke widths (their corners are arcs of radius
 ``w / 2``, about 0.8 w long for a right angle)."""
 OUTLINE_TURN_SPAN = 2.0
-"""A corner's turn, which sets how much of the arc the sharpening cuts, is measured over this
-many corner windows on each side: over one, the chords to the window's ends still lie partly
-on the arc: a right angle of lucide's table as a 48 px PNG measured 64 degrees, and its
-cells' corners stayed rounded (fidelity 0.969; 0.986 with this and the next)."""
+"""For a bitmap upsampled at least :data:`semlayer.types.UPSAMPLED` times, a corner's turn,
+which sets how much of the arc the sharpening cuts, is measured over this many corner
+windows on each side: over one, the chords to the window's ends still lie partly on the
+arc, which the upsampling widens: a right angle of lucide's table as a 48 px PNG measured 64
+degrees, and its cells' corners stayed rounded (fidelity 0.969; 0.986 with this and the
+next). On crisp renderings the two measures hardly differ (``cache/train6`` as PNGs with
+both for every drawing: fidelity 95.60 -> 95.59 %, 144 cases better, 163 worse)."""
 OUTLINE_CORNER_BLUR = 0.75
-"""A bitmap upsampled to the canvas rounds the sharp corners of its faces over about this
-many of its pixels (lucide's table at 48 px: 7 canvas pixels of 10.7), so a corner's arc
-has that much more radius than half the stroke width (:attr:`Drawing.source_pixel`)."""
+"""The same bitmap rounds the sharp corners of its faces over about this many of its pixels
+(lucide's table at 48 px: 7 canvas pixels of 10.7), so a corner's arc has that much more
+radius than half the stroke width (:attr:`Drawing.source_pixel`)."""
 MERGE_TOLERANCE = 0.5
 """Fitted neighbours are merged where one cubic stays within this of both: the fit's
 tolerance holds per vertex, and its greedy splits leave more nodes than potrace needs. On
@@ -556,7 +559,8 @@ class FitVectorizer:
         sharpened corners must hold (:func:`_sharpen_held`); given both, a centre line's
         corners are also looked for over the stroke's width (:meth:`_sharpen_wide`). ``blur``:
         canvas pixels per pixel of an input bitmap, whose upsampling rounds the corners of
-        an outline by a share of them (:data:`OUTLINE_CORNER_BLUR`)."""
+        an outline by a share of them (:data:`OUTLINE_CORNER_BLUR`, from
+        :data:`semlayer.types.UPSAMPLED` on)."""
         if closed and len(poly) > 2 and np.all(poly[0] == poly[-1]):
             poly = poly[:-1]
         pts = dedupe(poly, closed=closed)
@@ -592,11 +596,13 @@ class FitVectorizer:
             window = self.corner_window if width is None else max(self.corner_window, OUTLINE_CORNER_WINDOW * width)
             corners = detect_corners(pts, window, closed=closed, min_angle_deg=self.corner_angle)
             if len(corners) and self.sharpen and width is not None:
-                span = OUTLINE_TURN_SPAN * window
-                if closed:
-                    span = min(span, cumulative_length(pts, closed=True)[-1] / 5.0)
+                span, radius = window, 0.5 * width
+                if blur >= UPSAMPLED:
+                    span = OUTLINE_TURN_SPAN * window
+                    if closed:
+                        span = min(span, cumulative_length(pts, closed=True)[-1] / 5.0)
+                    radius += OUTLINE_CORNER_BLUR * blur
                 turn = turning_angles(pts, span, closed=closed)[corners]
-                radius = 0.5 * width + OUTLINE_CORNER_BLUR * blur
                 cut = np.clip(radius * np.tan(turn / 2.0) + 1.0, 1.0, 2.0 * width)
                 depth = None if support is None else (lambda q: np.minimum(_depth_in(support, q, width), width))
                 pts, corners, _ = _sharpen_held(pts, corners, cut, closed=closed, depth=depth, half_width=width / 2.0)

@@ -34,7 +34,7 @@ import numpy as np
 from semlayer.backends.classical import shapes as geo
 from semlayer.backends.classical.assign import min_cost_assignment
 from semlayer.backends.classical.masks import bbox, dilate, erode
-from semlayer.types import AmodalPart, Drawing, VisiblePart
+from semlayer.types import UPSAMPLED, AmodalPart, Drawing, VisiblePart
 
 
 CORNER_LEGS = 1.0
@@ -83,15 +83,15 @@ over the votes the other way, which are dropped."""
 
 RESAMPLE_STEP = 0.75
 """Spacing (px) of a face's boundary before it is offset to the centre line."""
-MIDLINE_BLUR = 2.0
+MIDLINE_BLUR = UPSAMPLED
 """Bitmaps upsampled at least this many times get the stroke's midline as the centre line
 around a face (:func:`_midline_offsets`): the 0.5 level of an upsampled bitmap strays by a
 good share of its pixels from the drawn edge (lucide's bell as a 48 px PNG: 80 % of its
 inner edge lay 19.1 to 22.5 px from the true centre line, for a half width of 21.4; fidelity
-0.950, 0.963 with the midline), and the middle
-between the face's edge and the stroke's far edge halves what strays on both. A crisp
-rendering's edge is exact: there the far edge adds only the noise of where strokes meet
-(``cache/train6``, SVG input: order 89.02 -> 88.73 with it)."""
+0.950, 0.963 with the midline), and the middle between the face's edge and the stroke's far
+edge halves what strays on both. A crisp rendering's edge is exact: there the far edge adds
+only the noise of where strokes meet (``cache/train6`` with the midline for every drawing:
+order 89.02 -> 88.73 % for SVG input, 89.18 -> 88.90 % for PNG)."""
 MIDLINE_TOLERANCE = 0.25
 """A cross-section whose width is further than this share from the stroke width (where
 another stroke meets or merges with it) keeps half the stroke width."""

@@ -817,8 +817,14 @@ def test_an_upsampled_bitmaps_outline_follows_the_middle_of_its_stroke():
     edge = np.stack([50 + 25 * np.cos(t), 50 + 25 * np.sin(t)], axis=1)
     if geo.signed_area(edge) < 0:
         edge = edge[::-1]
-    assert np.allclose(_midline_offsets(edge, coverage, 9.0), 5.0, atol=0.3)  # within 25 % of 9
-    assert np.allclose(_midline_offsets(edge, coverage, 6.0), 3.0)  # 10 px is no 6 px stroke
+    # Upsampled 8 times: a 10 px section is within a quarter of a 9 px stroke and of half a
+    # bitmap pixel (4 px) of it, so it is the stroke; not of a 6 px one.
+    assert np.allclose(_midline_offsets(edge, coverage, 9.0, 8.0), 5.0, atol=0.3)
+    assert np.allclose(_midline_offsets(edge, coverage, 6.0, 8.0), 3.0)
+    # At one canvas pixel per bitmap pixel, 1 px more than the stroke is a wider stroke
+    # (a solid glyph's ink round a cut-out), which keeps half the stroke width.
+    assert np.allclose(_midline_offsets(edge, coverage, 9.0, 1.0), 4.5)
+    assert np.allclose(_midline_offsets(edge, coverage, 10.2, 1.0), 5.0, atol=0.3)
 
 
 def test_the_midline_of_an_outline_drawn_up_to_the_frame_reaches_the_frame():

@@ -94,14 +94,22 @@ only the noise of where strokes meet (``cache/train6`` with the midline for ever
 order 89.02 -> 88.73 % for SVG input, 89.18 -> 88.90 % for PNG)."""
 MIDLINE_TOLERANCE = 0.25
 """A cross-section whose width is further than this share from the stroke width (where
-another stroke meets or merges with it) keeps half the stroke width."""
+another stroke meets or merges with it) ...
+"""
+MIDLINE_PIXELS = 0.5
+"""... or further than this many of the bitmap's pixels keeps half the stroke width: what
+the upsampling makes an edge stray is a fraction of a pixel, and more is a true difference
+of width, which the stroke of one width cannot follow (mdi's z-wave as a 173 px PNG, a Z cut
+out of a solid disc whose ink round the cut is now and then as wide as a stroke: its outline
+took the disc's width in places and bulged, fidelity 0.984 -> 0.887; with this, 0.987)."""
 
 
-def _midline_offsets(edge: np.ndarray, coverage: np.ndarray, w: float) -> np.ndarray:
+def _midline_offsets(edge: np.ndarray, coverage: np.ndarray, w: float, blur: float = 1.0) -> np.ndarray:
     """Per vertex of ``edge`` (a face's boundary, positive area, pixel units), half the width
     of the ink across it along its outward normal: where the coverage falls back below 0.5,
     read in half pixels, or half of ``w`` where that width is not within
-    :data:`MIDLINE_TOLERANCE` of ``w``; then a running median over half a stroke width of
+    :data:`MIDLINE_TOLERANCE` of ``w`` and :data:`MIDLINE_PIXELS` of the bitmap's pixels
+    (``blur``: canvas pixels per pixel of it); then a running median over half a stroke width of
     arc, so that single sections where strokes meet do not bend the line. Beyond the canvas
     the coverage is paper, met halfway past the last pixel (an outline drawn up to the frame,
     as Bootstrap's square: read as 0 there, the stroke measured half a pixel short)."""
@@ -109,7 +117,8 @@ def _midline_offsets(edge: np.ndarray, coverage: np.ndarray, w: float) -> np.nda
 
     t = geo.tangents_closed(edge, 4)
     normal = np.stack([t[:, 1], -t[:, 0]], axis=1)
-    reach = (1.0 + MIDLINE_TOLERANCE) * w + 2.0
+    tol = min(MIDLINE_TOLERANCE * w, MIDLINE_PIXELS * blur)
+    reach = w + tol + 2.0
     h, wd = coverage.shape
     lo = np.clip(np.floor(edge.min(axis=0) - reach).astype(int), 0, [wd, h])
     hi = np.clip(np.ceil(edge.max(axis=0) + reach).astype(int) + 1, 0, [wd, h])
@@ -121,10 +130,10 @@ def _midline_offsets(edge: np.ndarray, coverage: np.ndarray, w: float) -> np.nda
 
     # Only a far edge within the tolerance counts: the ink must hold up to its near end
     # (looked at every 2 px), and the far edge is read in half pixels beyond.
-    start = max(1.0, (1.0 - MIDLINE_TOLERANCE) * w - 1.0)
+    start = max(1.0, w - tol - 1.0)
     held = (sample(np.arange(1.0, start, 2.0)) >= 0.5).all(axis=1) if start > 1.0 else np.ones(len(edge), bool)
     step = 0.5
-    steps = np.arange(start, (1.0 + MIDLINE_TOLERANCE) * w + 1.0 + step, step)
+    steps = np.arange(start, w + tol + 1.0 + step, step)
     cov = sample(steps)
     below = cov < 0.5
     rows = np.arange(len(edge))
@@ -133,7 +142,7 @@ def _midline_offsets(edge: np.ndarray, coverage: np.ndarray, w: float) -> np.nda
     j = np.maximum(first, 1)
     before, after = cov[rows, j - 1], cov[rows, j]
     width = steps[j - 1] + step * (before - 0.5) / np.maximum(before - after, 1e-9)
-    half = np.where(found & (np.abs(width - w) < MIDLINE_TOLERANCE * w), width / 2.0, w / 2.0)
+    half = np.where(found & (np.abs(width - w) < tol), width / 2.0, w / 2.0)
     size = max(3, int(round(w / 2.0 / RESAMPLE_STEP)) | 1)
     return ndi.median_filter(half, size=size, mode="wrap")
 
@@ -542,7 +551,7 @@ class ClassicalCompleter:
             edge = edge[::-1]
         holes = sum(1 for a in areas if a > 2.0) > 1
         edge = geo.resample_closed(edge, RESAMPLE_STEP)
-        outer = geo.offset_closed(edge, _midline_offsets(edge, coverage, w) if blur >= MIDLINE_BLUR else w / 2.0)
+        outer = geo.offset_closed(edge, _midline_offsets(edge, coverage, w, blur) if blur >= MIDLINE_BLUR else w / 2.0)
         if len(outer) < 8:
             return None
         outer = geo.resample_closed(outer, 1.0)

@@ -843,3 +843,30 @@ def test_the_midline_of_an_outline_drawn_up_to_the_frame_reaches_the_frame():
     )
     assert len(icon.layers) == 1
     assert iou(drawn, ink) > 0.99
+
+
+def test_a_square_cut_across_two_corners_by_a_band_is_one_square_under_it():
+    """The band hides two corners off-centre: 25 px of one side and 60 px of the other run
+    under it at each, so the ends to be joined lie further than 60 degrees off their chord
+    but their lines meet at the hidden corner (Kellman and Shipley's relatability)."""
+    square = '<rect x="100" y="100" width="300" height="300"/>'
+    band = '<path d="M40 15 L440 415 L440 500 L40 100 Z"/>'  # between y = x - 25 and y = x + 60
+    parts, stack = run(drawing_of(square, band))
+    assert len(parts) == 3  # the square is seen as two fragments
+    sq = best_match(stack, painted_mask(square))
+    assert len(sq.fragments) == 2
+    assert iou(sq.amodal, painted_mask(square)) > 0.97
+    assert stack.index(sq) < stack.index(best_match(stack, painted_mask(band)))
+
+
+def test_relatable_ends_head_for_each_other_or_meet_at_a_corner():
+    from semlayer.backends.classical.complete import _relatable
+
+    down, left = (0, 1), (-1, 0)
+    # A corner hidden off-centre: legs of 37 and 73 px, the exit 63 degrees off the chord.
+    assert _relatable(_straight_end((400, 363), down), _straight_end((327, 400), left), 60.0)
+    # Lines that meet behind the exit, or a turn of more than 90 degrees: not relatable.
+    assert not _relatable(_straight_end((400, 437), down), _straight_end((327, 400), left), 60.0)
+    assert not _relatable(_straight_end((400, 363), down), _straight_end((327, 400), (-1, -0.3)), 60.0)
+    # Two sides of a lobe, side by side and antiparallel (their lines never meet).
+    assert not _relatable(_straight_end((400, 363), down), _straight_end((370, 363), (0, -1)), 60.0)

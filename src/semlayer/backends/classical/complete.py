@@ -48,6 +48,15 @@ their lines meet far off, outside the hidden area, and the part kept its visible
 ``cache/tune6`` order 91.18 -> 91.55, ``cache/tune2`` 78.96 -> 79.35, the rest within 0.05."""
 
 
+RELATABLE_TURN = 90.5
+"""Degrees: the largest turn between two relatable ends whose lines meet (Kellman and
+Shipley's 90, and half a degree for the tangents' noise: a square's sides measure 90.0 and
+a hair more). Measured with the chord test alone before (SVG input, ``cache/train6``):
+one case of 370 changed, fluent-emoji-flat's bell with a slash, whose two halves are now
+one bell under the slash (order 89.02 -> 89.11 %, partly hidden mIoU 80.58 -> 80.63,
+visible 93.65 -> 93.69); as PNGs none changed, nor in ``cache/tune``."""
+
+
 @dataclass
 class _Contour:
     part: int
@@ -163,7 +172,8 @@ class ClassicalCompleter:
     """Extra cost of joining two different fragments (prefers closing a fragment alone)."""
     relatable_angle: float = 60.0
     """Degrees: two fragments' ends can be joined only if each end's tangent points within
-    this angle of the line to the other end (Kellman and Shipley's relatability)."""
+    this angle of the line to the other end, or if their lines meet as Kellman and
+    Shipley's relatability asks (:func:`_relatable`)."""
     ellipse_tolerance: float = 0.04
     """Ellipse prior: max distance of visible outline points, as a share of ``w`` (plus 0.7 px)."""
     hiding_scale: float = 6.0
@@ -1403,14 +1413,27 @@ def _inside_fraction(pts: np.ndarray, allowed: np.ndarray, w: float) -> float:
 
 
 def _relatable(e: _End, f: _End, max_angle: float) -> bool:
-    """Exit ``e`` heads towards entry ``f`` and ``f`` continues from ``e``."""
+    """Exit ``e`` heads towards entry ``f`` and ``f`` continues from ``e``: each tangent
+    points within ``max_angle`` of the chord between them, or (Kellman and Shipley's
+    relatability) the exit's line ahead meets the entry's line behind, turning by at most
+    :data:`RELATABLE_TURN` (so neither leg to that point is much longer than the chord). The
+    chord test alone refuses a corner hidden off-centre: a bell's side and rim,
+    cut where they meet by a slash, whose ends lay 0.45 and 0.87 chords from the corner
+    (the side's tangent just over 60 degrees off the chord; the lines turn by 87)."""
     chord = f.pos - e.pos
     length = float(np.linalg.norm(chord))
     if length < 1e-6:
         return True
     c = chord / length
     limit = math.cos(math.radians(max_angle))
-    return float(np.dot(e.tan, c)) >= limit and float(np.dot(f.tan, c)) >= limit
+    if float(np.dot(e.tan, c)) >= limit and float(np.dot(f.tan, c)) >= limit:
+        return True
+    hit = geo.line_intersection(e.pos, e.tan, f.pos, f.tan)
+    if hit is None:
+        return False
+    a, b = hit
+    turn = math.degrees(math.acos(float(np.clip(np.dot(e.tan, f.tan), -1.0, 1.0))))
+    return a > 0.0 and b < 0.0 and turn <= RELATABLE_TURN
 
 
 def _mean_width(mask: np.ndarray) -> float:

@@ -131,6 +131,16 @@ def test_case_filter_reasons():
     assert isinstance(apart, str) and "partly hidden" in apart
 
 
+def test_a_case_whose_flattened_ink_draws_something_else_is_refused(monkeypatch):
+    """The last guard against a wrong path boolean: input.svg must draw input.png's ink."""
+    import semlayer.data.cases as cases
+
+    monkeypatch.setattr(cases, "ink_svg", lambda shapes, w, size, decimals=2: cases.compound_svg(
+        to_pathops(parse_path_data("M100 100H300V300H100Z")), size))
+    refused = make_case(ref_icon(BIG, SMALL), stroke_width=6.0, config=CaseConfig(padding=0.0))
+    assert isinstance(refused, str) and "draws something else than its line drawing" in refused
+
+
 def test_select_and_write_cases(tmp_path):
     entries = [
         CatalogEntry(icon=ref_icon(BIG, SMALL, name=f"i{k}"), stem=f"i{k}", family=f"i{k}", geometry=str(k),

@@ -122,3 +122,47 @@ def test_visible_masks_painters_order():
     assert v.astype(int).tolist() == [[[1, 0, 0, 0]], [[0, 1, 0, 0]], [[0, 0, 1, 1]]]
     with pytest.raises(ValueError, match=r"\(K, H, W\)"):
         visible_masks(a[0])
+
+
+# A gem: a body, a middle facet that shares its bottom point, two upper side facets. With
+# skia-pathops' plain booleans its flattened ink lost most of the body's outline (IoU 0.33
+# with the line drawing).
+GEM = [
+    "M320 50L480 170L256 460L32 170L192 50Z",
+    "M256 460L160 170L352 170Z",
+    "M420 90L480 170L352 170L320 50Z",
+    "M92 90L192 50L160 170L32 170Z",
+]
+
+
+def test_the_flattened_ink_draws_the_line_drawing_where_plain_booleans_fail():
+    from semlayer.data.cases import _drawn_alike
+    from semlayer.data.render import ink_svg, line_art
+
+    shapes = [parse_path_data(d) for d in GEM]
+    drawing = line_art(shapes, 6.0, 512)
+    assert _drawn_alike(ink_svg(shapes, 6.0, 512), drawing, 512) > 0.98
+
+
+def test_checked_booleans_agree_with_their_operands_pixels(monkeypatch):
+    import pathops
+
+    from semlayer.data import geometry
+    from semlayer.data.geometry import _agrees, difference, to_pathops, union
+
+    a = to_pathops(parse_path_data("M100 100H300V300H100Z"))
+    b = to_pathops(parse_path_data("M200 200H400V400H200Z"))
+    u, d = union(a, b), difference(a, b)
+    assert math.isclose(u.area, 70000, rel_tol=1e-6) and math.isclose(d.area, 30000, rel_tol=1e-6)
+    assert _agrees(u, a, b, "union") and _agrees(d, a, b, "difference")
+    # A result that leaves out a piece, or fills one neither operand holds, is refused.
+    assert not _agrees(a, a, b, "union")
+    assert not _agrees(a, a, b, "difference")
+    whole = to_pathops(parse_path_data("M100 100H400V400H100Z"))
+    assert not _agrees(whole, a, b, "union")
+    # When no way of computing it passes, the boolean fails (the case is then refused).
+    monkeypatch.setattr(geometry, "_agrees", lambda *args: False)
+    with pytest.raises(pathops.PathOpsError):
+        union(a, b)
+    with pytest.raises(pathops.PathOpsError):
+        difference(a, b)

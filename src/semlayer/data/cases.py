@@ -82,6 +82,23 @@ def _png_gray(image: np.ndarray) -> bytes:
     return buf.getvalue()
 
 
+INK_AGREEMENT = 0.97
+"""A case's ``input.svg`` and ``input.png`` must draw the same ink: the IoU of their dark
+pixels at least this (the 100 dev cases: 0.987 to 1.000; a boolean that skia-pathops got
+wrong gave 0.03 to 0.95, see :func:`semlayer.data.geometry.union`)."""
+
+
+def _drawn_alike(ink_svg_text: str, drawing: np.ndarray, size: int) -> float:
+    """IoU of the dark pixels of the flattened ink (rendered as the pipeline renders an
+    SVG) and of the line drawing (uint8, 255 white)."""
+    from semlayer.stages.rasterize import make_canvas, render_svg
+
+    ink = render_svg(ink_svg_text.encode(), make_canvas((0, 0, size, size), size)) >= 0.5
+    dark = drawing < 128
+    union = int((ink | dark).sum())
+    return float((ink & dark).sum()) / union if union else 1.0
+
+
 def gt_svg(scene: Scene) -> str:
     """The ground-truth layered SVG of a scene (output-contract form)."""
     s = scene.size
@@ -127,10 +144,15 @@ def make_case(
     cid = case_id(icon.set, icon.name, stroke_width)
     gt = gt_svg(scene)
     try:
+        drawing = line_art(shapes, stroke_width, config.size)
+        ink = ink_svg(shapes, stroke_width, config.size, decimals=config.decimals)
+        agreement = _drawn_alike(ink, drawing, config.size)
+        if agreement < INK_AGREEMENT:
+            return f"its flattened ink draws something else than its line drawing (IoU {agreement:.3f})"
         files = {
             "gt.svg": gt.encode(),
-            "input.svg": ink_svg(shapes, stroke_width, config.size, decimals=config.decimals).encode(),
-            "input.png": _png_gray(line_art(shapes, stroke_width, config.size)),
+            "input.svg": ink.encode(),
+            "input.png": _png_gray(drawing),
         }
         if config.variants:
             files["silhouette.svg"] = compound_svg(silhouette_path(shapes, stroke_width), config.size).encode()

@@ -363,6 +363,123 @@ def stroke_outline(path, width: float):
     return s
 
 
+BOOLEAN_SLACK = 1e-3
+"""Share of the operands' area by which a boolean's area may miss its bounds (the union's
+area lies between the larger operand's and their sum, a difference's between ``a - b``
+and ``a``)."""
+
+
+def _raster(path, box: tuple[int, int, int, int]) -> np.ndarray:
+    """Pixels of ``box`` (x0, y0, x1, y1) whose centres ``path`` (``pathops.Path``) fills."""
+    import skia
+
+    x0, y0, x1, y1 = box
+    surface = skia.Surface(x1 - x0, y1 - y0)
+    canvas = surface.getCanvas()
+    canvas.clear(skia.ColorWHITE)
+    canvas.translate(-x0, -y0)
+    canvas.drawPath(to_skia(from_pathops(path)), skia.Paint(AntiAlias=False, Color=skia.ColorBLACK))
+    return surface.makeImageSnapshot().toarray()[..., 1] < 128
+
+
+def _agrees(out, a, b, op: str) -> bool:
+    """Whether ``out`` is ``a`` ``op`` ``b`` ("union" or "difference"): its area lies within
+    the bounds the operands' areas set, and, rasterized, it differs from the same boolean
+    of their pixels only within a pixel of their edges."""
+    if op == "union":
+        low, high = max(a.area, b.area), a.area + b.area
+    else:
+        low, high = max(0.0, a.area - b.area), a.area
+    slack = BOOLEAN_SLACK * max(high, 1.0) + 1.0
+    if not low - slack <= out.area <= high + slack:
+        return False
+    boxes = [p.bounds for p in (a, b, out) if p.area > 0]
+    if not boxes:
+        return True
+    box = (
+        int(math.floor(min(q[0] for q in boxes))) - 2, int(math.floor(min(q[1] for q in boxes))) - 2,
+        int(math.ceil(max(q[2] for q in boxes))) + 2, int(math.ceil(max(q[3] for q in boxes))) + 2,
+    )
+    ma, mb, mo = _raster(a, box), _raster(b, box), _raster(out, box)
+    expected = (ma | mb) if op == "union" else (ma & ~mb)
+    edges = np.zeros_like(ma)
+    for m in (ma, mb):
+        e = np.zeros_like(m)
+        e[1:] |= m[1:] != m[:-1]
+        e[:-1] |= m[1:] != m[:-1]
+        e[:, 1:] |= m[:, 1:] != m[:, :-1]
+        e[:, :-1] |= m[:, 1:] != m[:, :-1]
+        edges |= e
+    near = edges.copy()
+    near[1:] |= edges[:-1]
+    near[:-1] |= edges[1:]
+    near[:, 1:] |= edges[:, :-1]
+    near[:, :-1] |= edges[:, 1:]
+    return int(((mo != expected) & ~near).sum()) <= BOOLEAN_STRAY_PX
+
+
+BOOLEAN_STRAY_PX = 4
+"""Pixels, a pixel or more from both operands' edges, by which a checked boolean may differ
+from the same boolean of their rasters."""
+
+
+def union(a, b):
+    """``a`` united with ``b`` (``pathops.Path``), checked (:func:`_agrees`).
+
+    skia-pathops' booleans now and then fill or drop regions where edges touch or coincide:
+    twemoji's mountain, whose ink ``cache/train6`` built with plain UNION, came out with an
+    area of 114,799 px^2 for operands of 17,947 and 2,825, and its flattened drawing was a
+    black silhouette (6 of the 670 cases of ``cache/train6``, ``cache/tune`` and eval6 drew
+    something else than their ``input.png``, IoU 0.03 to 0.95 with it; of the dev cases one,
+    fluent-emoji-flat's candy at 6 px, lost 22 pixels of ink). Where the result fails
+    the check, the same union is tried in other ways: the two paths side by side, simplified
+    with the nonzero rule, the operands swapped, and each one's difference beside the
+    other. Raises ``pathops.PathOpsError`` when all fail.
+    """
+    import pathops
+
+    out = pathops.op(a, b, pathops.PathOp.UNION)
+    if _agrees(out, a, b, "union"):
+        return out
+
+    def side_by_side(p, q):
+        both = pathops.Path(p)
+        both.addPath(q)
+        both.simplify()
+        return both
+
+    for attempt in (
+        lambda: side_by_side(a, b),
+        lambda: pathops.op(b, a, pathops.PathOp.UNION),
+        lambda: side_by_side(pathops.op(a, b, pathops.PathOp.DIFFERENCE), b),
+        lambda: side_by_side(pathops.op(b, a, pathops.PathOp.DIFFERENCE), a),
+    ):
+        other = attempt()
+        if _agrees(other, a, b, "union"):
+            return other
+    raise pathops.PathOpsError(f"union of areas {a.area:.0f} and {b.area:.0f} came out {out.area:.0f}")
+
+
+def difference(a, b):
+    """``a`` less ``b`` (``pathops.Path``), checked (:func:`_agrees`); where DIFFERENCE fails
+    (fluent-emoji-flat's falafel: 4,227 less 81,754 came out 86,199; emojione's gem stone
+    lost a visible edge of its body), ``b``'s REVERSE_DIFFERENCE with ``a``, else ``a``
+    intersected with the two's XOR. Raises ``pathops.PathOpsError`` when all three fail."""
+    import pathops
+
+    out = pathops.op(a, b, pathops.PathOp.DIFFERENCE)
+    if _agrees(out, a, b, "difference"):
+        return out
+    for attempt in (
+        lambda: pathops.op(b, a, pathops.PathOp.REVERSE_DIFFERENCE),
+        lambda: pathops.op(a, pathops.op(a, b, pathops.PathOp.XOR), pathops.PathOp.INTERSECTION),
+    ):
+        other = attempt()
+        if _agrees(other, a, b, "difference"):
+            return other
+    raise pathops.PathOpsError(f"{a.area:.0f} less {b.area:.0f} came out {out.area:.0f}")
+
+
 def painted_region(path, stroke_width: float):
     """Fill plus stroke of a closed shape (``pathops.Path``), as one simplified path."""
     import pathops
@@ -371,7 +488,7 @@ def painted_region(path, stroke_width: float):
     filled.simplify()
     if stroke_width <= 0:
         return filled
-    return pathops.op(filled, stroke_outline(path, stroke_width), pathops.PathOp.UNION)
+    return union(filled, stroke_outline(path, stroke_width))
 
 
 def to_skia(commands: Sequence[Command], *, fill_rule: str = "nonzero"):

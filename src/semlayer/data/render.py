@@ -32,6 +32,7 @@ from semlayer.data.geometry import (
     close_subpaths,
     coverage,
     format_path_data,
+    difference,
     from_pathops,
     painted_region,
     parse_path_data,
@@ -39,6 +40,7 @@ from semlayer.data.geometry import (
     to_pathops,
     to_skia,
     transform_commands,
+    union,
     visible_masks,
 )
 from semlayer.data.palette import BACKGROUND, PALETTE
@@ -172,8 +174,8 @@ def ink_path(shapes: Shapes, stroke_width: float):
     covered = pathops.Path()
     for path in reversed(paths):
         ring = stroke_outline(path, stroke_width)
-        ink = pathops.op(ink, pathops.op(ring, covered, pathops.PathOp.DIFFERENCE), pathops.PathOp.UNION)
-        covered = pathops.op(covered, painted_region(path, stroke_width), pathops.PathOp.UNION)
+        ink = union(ink, difference(ring, covered))
+        covered = union(covered, painted_region(path, stroke_width))
     return ink
 
 
@@ -183,7 +185,7 @@ def silhouette_path(shapes: Shapes, stroke_width: float):
 
     out = pathops.Path()
     for path in _pathops_shapes(shapes):
-        out = pathops.op(out, painted_region(path, stroke_width), pathops.PathOp.UNION)
+        out = union(out, painted_region(path, stroke_width))
     return out
 
 
@@ -197,8 +199,8 @@ def knockout_path(shapes: Shapes, gap: float):
     for path in reversed(paths):
         fill = pathops.Path(path)
         fill.simplify()
-        out = pathops.op(out, pathops.op(fill, covered, pathops.PathOp.DIFFERENCE), pathops.PathOp.UNION)
-        covered = pathops.op(covered, painted_region(path, 2.0 * gap), pathops.PathOp.UNION)
+        out = union(out, difference(fill, covered))
+        covered = union(covered, painted_region(path, 2.0 * gap))
     return out
 
 

@@ -220,3 +220,22 @@ def test_add_case_arguments():
     add_case_arguments(ap)
     args = ap.parse_args(["cases", "--input", "png", "--limit", "3"])
     assert (args.folder, args.input, args.jobs, args.limit) == ("cases", "png", 2, 3)
+
+
+def test_every_dev_case_draws_the_same_ink_as_svg_and_as_png():
+    """The committed benchmark's two inputs of each case show one drawing (a wrong path
+    boolean once made a case's input.svg a black silhouette of its input.png)."""
+    from pathlib import Path
+
+    from semlayer.data.cases import INK_AGREEMENT, _drawn_alike
+
+    root = Path(__file__).resolve().parents[2] / "benchmarks" / "dev"
+    folders = sorted(p for p in root.iterdir() if (p / "input.svg").exists())
+    assert len(folders) == 100
+    low = {
+        p.name: agreement
+        for p in folders
+        if (agreement := _drawn_alike((p / "input.svg").read_text(), np.asarray(Image.open(p / "input.png").convert("L")), 512))
+        < INK_AGREEMENT
+    }
+    assert not low

@@ -37,3 +37,47 @@ def test_the_segmentation_panel_shows_the_part_ids():
     assert dark.sum() > 30
     ys, xs = np.nonzero(dark)
     assert len(set((xs // 40).tolist())) >= 3  # three labels side by side
+
+
+def _example_icon():
+    from pathlib import Path
+
+    from semlayer import decompose
+
+    return decompose(Path(__file__).resolve().parent.parent / "examples" / "ball-and-band.svg")
+
+
+def test_the_sheet_needs_no_system_font(monkeypatch):
+    # skia's typefaces come from the system's font manager, which a slim container lacks
+    # (skia then fails to make one at all): the sheet must not ask it for any.
+    import skia
+
+    def no_fonts(*args, **kwargs):
+        raise RuntimeError("no font manager here")
+
+    monkeypatch.setattr(skia, "Typeface", no_fonts)
+    monkeypatch.setattr(skia, "Font", no_fonts)
+    sheet = np.asarray(Image.open(io.BytesIO(preview_png(_example_icon()))).convert("RGB")).astype(int)
+    assert (sheet[40:350, 350:650].sum(axis=2) < 150).sum() > 30  # the ids are still written
+
+
+def test_the_cli_preview_works_where_fontconfig_finds_no_font(tmp_path):
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    conf = tmp_path / "fonts.conf"
+    conf.write_text(
+        '<?xml version="1.0"?><fontconfig><dir>/nonexistent</dir>'
+        f"<cachedir>{tmp_path / 'cache'}</cachedir></fontconfig>"
+    )
+    example = Path(__file__).resolve().parent.parent / "examples" / "ball-and-band.svg"
+    env = {**__import__("os").environ, "FONTCONFIG_FILE": str(conf)}
+    out = tmp_path / "prev.png"
+    run = subprocess.run(
+        [sys.executable, "-c", "import sys; from semlayer.cli import main; sys.exit(main())", "decompose", str(example), "-o", str(tmp_path / "o.svg"), "--preview", str(out)],
+        env=env, capture_output=True, text=True, timeout=120,
+    )
+    assert run.returncode == 0, run.stderr
+    assert "ontconfig" not in run.stderr
+    assert out.read_bytes() == preview_png(_example_icon())

@@ -7,6 +7,13 @@ Four panels side by side, as in the paper's figure of progressive outputs:
 3. the completed layers: every part's complete shape in its colour, translucent, with its
    outline, so the geometry that upper parts hide shows through;
 4. an exploded 2.5D view: the layers drawn on tilted planes, bottom to top.
+
+The shapes are drawn with skia; the words and part ids with Pillow's built-in font, after
+skia is done. Any skia typeface goes through the system's font manager (fontconfig on
+Linux): on a machine without fonts (a slim container) skia cannot make one at all, and
+with a fontconfig configuration newer than the one bundled in skia's wheel it prints a
+warning on every call. Pillow's default font is compiled into Pillow, so the sheet is the
+same on every machine.
 """
 
 from __future__ import annotations
@@ -59,11 +66,11 @@ def preview_png(icon: LayeredIcon) -> bytes:
     h, w = drawing.shape
     fit = (PANEL - 16) / max(h, w)
     titles = ("input", "segmentation", "completed layers", "exploded stack")
-    font = skia.Font(skia.Typeface("DejaVu Sans"), 14)
-    text_paint = skia.Paint(AntiAlias=True, Color=skia.ColorBLACK)
+    # Words to write once the shapes are drawn: (text, x, baseline y, size, centred, halo).
+    words: list[tuple[str, float, float, float, bool, bool]] = []
     for k, title in enumerate(titles):
         x0 = MARGIN + k * (PANEL + MARGIN)
-        canvas.drawString(title, x0, MARGIN + 14, font, text_paint)
+        words.append((title, x0, MARGIN + 14, 14.0, False, False))
         frame = skia.Paint(Color=skia.Color(220, 220, 220), Style=skia.Paint.kStroke_Style, StrokeWidth=1)
         canvas.drawRect(skia.Rect.MakeXYWH(x0, MARGIN + 22, PANEL, PANEL), frame)
 
@@ -90,17 +97,11 @@ def preview_png(icon: LayeredIcon) -> bytes:
     canvas.restore()
     # Each part's id (its data-part; --above takes these) where the part is widest.
     ox1, oy1 = panel_origin(1)
-    halo = skia.Paint(AntiAlias=True, Color=skia.ColorWHITE, Style=skia.Paint.kStroke_Style, StrokeWidth=3)
     for part, (x, y, radius) in zip(icon.visible_parts, (_label_spot(p.mask) for p in icon.visible_parts)):
         size = min(14.0, radius * fit * 1.4)
         if size < 8.0:
             continue
-        label_font = skia.Font(skia.Typeface("DejaVu Sans"), size)
-        text = str(part.id)
-        tx = ox1 + x * fit - label_font.measureText(text) / 2
-        ty = oy1 + y * fit + size * 0.36
-        canvas.drawString(text, tx, ty, label_font, halo)
-        canvas.drawString(text, tx, ty, label_font, text_paint)
+        words.append((str(part.id), ox1 + x * fit, oy1 + y * fit + size * 0.36, size, True, True))
 
     # 3. Completed layers, translucent, in user units mapped to the panel.
     scale = fit / drawing.canvas.scale
@@ -156,8 +157,30 @@ def preview_png(icon: LayeredIcon) -> bytes:
         canvas.restore()
     canvas.restore()
     del x0, y0
-    image = surface.makeImageSnapshot()
-    return bytes(image.encodeToData(skia.EncodedImageFormat.kPNG, 100))
+    pixels = surface.makeImageSnapshot().toarray(colorType=skia.kRGBA_8888_ColorType)
+    return _with_words(pixels[..., :3], words)
+
+
+def _with_words(rgb: np.ndarray, words) -> bytes:
+    """``rgb`` with ``words`` written on it in black (ids with a white halo), as PNG bytes."""
+    import io
+
+    from PIL import Image, ImageDraw, ImageFont
+
+    sheet = Image.fromarray(np.ascontiguousarray(rgb), "RGB")
+    draw = ImageDraw.Draw(sheet)
+    for text, x, y, size, centred, halo in words:
+        font = ImageFont.load_default(size=size)
+        stroke = {"stroke_width": 1, "stroke_fill": (255, 255, 255)} if halo else {}
+        if isinstance(font, ImageFont.FreeTypeFont):
+            draw.text((x, y), text, fill=(0, 0, 0), font=font, anchor="ms" if centred else "ls", **stroke)
+        else:  # a Pillow built without FreeType: its fixed bitmap font, placed by its box
+            left, top, right, bottom = draw.textbbox((0, 0), text, font=font)
+            dx = (right - left) / 2 if centred else 0.0
+            draw.text((x - dx, y - bottom), text, fill=(0, 0, 0), font=font, **stroke)
+    out = io.BytesIO()
+    sheet.save(out, format="PNG")
+    return out.getvalue()
 
 
 def _label_spot(mask: np.ndarray) -> tuple[float, float, float]:

@@ -74,8 +74,7 @@ class Run:
 def render_dark(svg_text: str | bytes, size: int = SIZE) -> np.ndarray:
     """Dark pixels (luminance < 0.5 over white) of an SVG as drawn, viewBox fitted into a
     ``size`` square; bool ``(size, size)``."""
-    import skia
-
+    from semlayer import raster
     from semlayer.data.contract import read_layered_svg
 
     ET.register_namespace("", "http://www.w3.org/2000/svg")
@@ -85,6 +84,10 @@ def render_dark(svg_text: str | bytes, size: int = SIZE) -> np.ndarray:
     root.set("width", str(size))
     root.set("height", str(size))
     data = ET.tostring(root)
+    skia = raster.skia_or_none()
+    if skia is None:  # no system OpenGL (see semlayer.raster)
+        rgb = raster.render_svg_rgb_resvg(data, size, size).astype(np.float32) / 255.0
+        return rgb[..., 0] * 0.2126 + rgb[..., 1] * 0.7152 + rgb[..., 2] * 0.0722 < 0.5
     dom = skia.SVGDOM.MakeFromStream(skia.MemoryStream(data, True))
     if dom is None:
         raise ValueError("output SVG could not be rendered")

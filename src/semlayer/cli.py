@@ -195,6 +195,20 @@ def _list_backends() -> int:
     return 0
 
 
+def _missing_system_library(exc: ImportError) -> str | None:
+    """What to tell a user whose machine lacks a shared library that a wheel loads (skia-python
+    needs the system's libGL.so.1 and libEGL.so.1 on Linux, which slim containers do not
+    have), else ``None``."""
+    text = str(exc)
+    if ".so" not in text and ".dll" not in text and ".dylib" not in text:
+        return None
+    first = text.splitlines()[0] if text else type(exc).__name__
+    hint = f"a library the renderer needs could not be loaded ({first})"
+    if "libGL" in text or "libEGL" in text:
+        hint += "; skia-python needs the system's OpenGL libraries: on Debian or Ubuntu, apt-get install libgl1 libegl1"
+    return hint
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     try:
@@ -223,6 +237,15 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("semlayer: interrupted", file=sys.stderr)
         return 130
+    except ImportError as exc:
+        if os.environ.get("SEMLAYER_DEBUG"):
+            raise
+        hint = _missing_system_library(exc)
+        if hint is None:
+            print(f"semlayer: internal error: {type(exc).__name__}: {exc}", file=sys.stderr)
+        else:
+            print(f"semlayer: error: {hint}", file=sys.stderr)
+        return 1
     except Exception as exc:  # noqa: BLE001 - one line, never a traceback, unless asked
         if os.environ.get("SEMLAYER_DEBUG"):
             raise

@@ -21,81 +21,85 @@ from __future__ import annotations
 import numpy as np
 
 from semlayer.data.palette import PALETTE
-from semlayer.types import LayeredIcon, VectorPath
+from semlayer.types import LayeredIcon
 
 PANEL = 320
 MARGIN = 12
 
 
-def skia_path(path: VectorPath):
-    """A ``skia.Path`` of a vector path (same coordinates)."""
-    import skia
-
-    out = skia.Path()
-    open_subpaths = set(path.open_subpaths)
-    for index, sub in enumerate(path.subpaths):
-        if len(sub) == 0:
-            continue
-        out.moveTo(float(sub[0, 0, 0]), float(sub[0, 0, 1]))
-        for seg in sub:
-            out.cubicTo(*(float(v) for v in seg[1:].ravel()))
-        if path.closed and index not in open_subpaths:
-            out.close()
-    if len(path.subpaths) > 1:
-        out.setFillType(skia.PathFillType.kEvenOdd)
-    return out
-
-
-def _colour(k: int, alpha: int = 255):
-    import skia
-
-    r, g, b = PALETTE[k % len(PALETTE)]
-    return skia.Color(r, g, b, alpha)
-
-
 def preview_png(icon: LayeredIcon) -> bytes:
     """The preview sheet as PNG bytes."""
-    import skia
+    from semlayer import raster
+
+    skia = raster.skia_or_none()
+    svg, images, words, (width, height) = _sheet_svg(icon, embed_images=skia is None)
+    if skia is None:  # no system OpenGL (see semlayer.raster)
+        return _with_words(raster.render_svg_rgb_resvg(svg.encode(), width, height), words)
+    surface = skia.Surface(width, height)
+    canvas = surface.getCanvas()
+    canvas.clear(skia.ColorWHITE)
+    dom = skia.SVGDOM.MakeFromStream(skia.MemoryStream(svg.encode(), True))
+    dom.setContainerSize(skia.Size(width, height))
+    dom.render(canvas)
+    for (x, y, fit), rgb in images:  # skia's SVG DOM draws no data: URI image
+        rgba = np.dstack([rgb, np.full(rgb.shape[:2], 255, np.uint8)])
+        canvas.save()
+        canvas.translate(x, y)
+        canvas.scale(fit, fit)
+        canvas.drawImage(skia.Image.fromarray(np.ascontiguousarray(rgba), colorType=skia.kRGBA_8888_ColorType), 0, 0)
+        canvas.restore()
+    pixels = surface.makeImageSnapshot().toarray(colorType=skia.kRGBA_8888_ColorType)
+    return _with_words(pixels[..., :3], words)
+
+
+def _sheet_svg(icon: LayeredIcon, *, embed_images: bool):
+    """The sheet's shapes as an SVG document; its two bitmap panels ((x, y, scale), RGB),
+    which the document holds as data: URIs only if ``embed_images``; the words to write on
+    it ((text, x, baseline y, size, centred, halo) in pixels); and its size in pixels."""
+    from semlayer.io.svg_write import path_data
 
     drawing = icon.drawing
     width = 4 * PANEL + 5 * MARGIN
     height = PANEL + 2 * MARGIN + 22
-    surface = skia.Surface(width, height)
-    canvas = surface.getCanvas()
-    canvas.clear(skia.ColorWHITE)
     h, w = drawing.shape
     fit = (PANEL - 16) / max(h, w)
+    out = [
+        f'<svg xmlns="http://www.w3.org/2000/svg" xmlns:xlink="http://www.w3.org/1999/xlink" '
+        f'width="{width}" height="{height}" viewBox="0 0 {width} {height}">',
+        f'<rect width="{width}" height="{height}" fill="#fff"/>',
+    ]
     titles = ("input", "segmentation", "completed layers", "exploded stack")
-    # Words to write once the shapes are drawn: (text, x, baseline y, size, centred, halo).
     words: list[tuple[str, float, float, float, bool, bool]] = []
     for k, title in enumerate(titles):
         x0 = MARGIN + k * (PANEL + MARGIN)
         words.append((title, x0, MARGIN + 14, 14.0, False, False))
-        frame = skia.Paint(Color=skia.Color(220, 220, 220), Style=skia.Paint.kStroke_Style, StrokeWidth=1)
-        canvas.drawRect(skia.Rect.MakeXYWH(x0, MARGIN + 22, PANEL, PANEL), frame)
+        out.append(f'<rect x="{x0}" y="{MARGIN + 22}" width="{PANEL}" height="{PANEL}" fill="none" stroke="rgb(220,220,220)"/>')
 
     def panel_origin(k: int) -> tuple[float, float]:
         return (MARGIN + k * (PANEL + MARGIN) + (PANEL - w * fit) / 2, MARGIN + 22 + (PANEL - h * fit) / 2)
 
+    images: list[tuple[tuple[float, float, float], np.ndarray]] = []
+
+    def image(k: int, rgb: np.ndarray) -> str:
+        x, y = panel_origin(k)
+        images.append(((x, y, fit), rgb))
+        if not embed_images:
+            return ""
+        return (
+            f'<image x="{x:.3f}" y="{y:.3f}" width="{w * fit:.3f}" height="{h * fit:.3f}" '
+            f'preserveAspectRatio="none" xlink:href="data:image/png;base64,{_png_base64(rgb)}"/>'
+        )
+
     # 1. Input.
     ink = np.clip(255 - drawing.coverage * 255, 0, 255).astype(np.uint8)
-    canvas.save()
-    canvas.translate(*panel_origin(0))
-    canvas.scale(fit, fit)
-    canvas.drawImage(_gray_image(ink), 0, 0)
-    canvas.restore()
+    out.append(image(0, np.dstack([ink, ink, ink])))
 
-    # 2. Segmentation: visible instances in colour.
-    seg = np.full((h, w, 4), 255, np.uint8)
+    # 2. Segmentation: visible instances in colour, and each part's id (its data-part;
+    # --above takes these) where the part is widest.
+    seg = np.full((h, w, 3), 255, np.uint8)
     for k, part in enumerate(icon.visible_parts):
-        r, g, b = PALETTE[k % len(PALETTE)]
-        seg[part.mask] = (r, g, b, 255)
-    canvas.save()
-    canvas.translate(*panel_origin(1))
-    canvas.scale(fit, fit)
-    canvas.drawImage(skia.Image.fromarray(seg, colorType=skia.kRGBA_8888_ColorType), 0, 0)
-    canvas.restore()
-    # Each part's id (its data-part; --above takes these) where the part is widest.
+        seg[part.mask] = PALETTE[k % len(PALETTE)]
+    out.append(image(1, seg))
     ox1, oy1 = panel_origin(1)
     for part, (x, y, radius) in zip(icon.visible_parts, (_label_spot(p.mask) for p in icon.visible_parts)):
         size = min(14.0, radius * fit * 1.4)
@@ -106,59 +110,65 @@ def preview_png(icon: LayeredIcon) -> bytes:
     # 3. Completed layers, translucent, in user units mapped to the panel.
     scale = fit / drawing.canvas.scale
     ox, oy = drawing.canvas.offset
-    stroke = skia.Paint(
-        AntiAlias=True, Color=skia.ColorBLACK, Style=skia.Paint.kStroke_Style,
-        StrokeWidth=icon.stroke_width_user * 0.35, StrokeJoin=skia.Paint.kRound_Join,
-    )
-    canvas.save()
-    canvas.translate(*panel_origin(2))
-    canvas.scale(scale, scale)
-    canvas.translate(-ox, -oy)
+    px, py = panel_origin(2)
+    out.append(f'<g transform="translate({px:.4f} {py:.4f}) scale({scale:.6g}) translate({-ox:.6g} {-oy:.6g})">')
+    thin = icon.stroke_width_user * 0.35
     for k, layer in enumerate(icon.layers):
-        path = skia_path(layer.path)
+        d = path_data(layer.path, 4)
+        rule = ' fill-rule="evenodd"' if len(layer.path.subpaths) > 1 else ""
         if layer.path.closed:  # ink drawn by its filled outline (solid parts) nearly opaque
-            canvas.drawPath(path, skia.Paint(AntiAlias=True, Color=_colour(k, 220 if layer.path.filled else 90)))
+            out.append(f'<path d="{d}" fill="{_rgb(k)}" fill-opacity="{(220 if layer.path.filled else 90) / 255:.4f}"{rule}/>')
         if not layer.path.filled:
-            canvas.drawPath(path, stroke)
-    canvas.restore()
+            out.append(f'<path d="{d}" fill="none" stroke="#000" stroke-width="{thin:.6g}" stroke-linejoin="round"/>')
+    out.append("</g>")
 
     # 4. Exploded stack: each layer on a tilted plane, lifted by its order.
     n = max(1, len(icon.layers))
-    lift = min(0.5 * PANEL / n, 40.0)
-    squash = 0.45
-    full = skia.Paint(
-        AntiAlias=True, Color=skia.ColorBLACK, Style=skia.Paint.kStroke_Style,
-        StrokeWidth=icon.stroke_width_user, StrokeJoin=skia.Paint.kRound_Join, StrokeCap=skia.Paint.kRound_Cap,
-    )
-    plane = skia.Paint(AntiAlias=True, Color=skia.Color(150, 150, 150, 120), Style=skia.Paint.kStroke_Style, StrokeWidth=1)
-    x0, y0 = panel_origin(3)
-    small = 0.55
-    canvas.save()
-    canvas.clipRect(skia.Rect.MakeXYWH(MARGIN + 3 * (PANEL + MARGIN), MARGIN + 22, PANEL, PANEL))
     lift = min(0.45 * PANEL / n, 36.0)
+    small = 0.55
+    size = max(h, w) * fit * small
+    x3 = MARGIN + 3 * (PANEL + MARGIN)
+    out.append(f'<clipPath id="stack"><rect x="{x3}" y="{MARGIN + 22}" width="{PANEL}" height="{PANEL}"/></clipPath>')
+    out.append('<g clip-path="url(#stack)">')
     for k, layer in enumerate(icon.layers):
-        canvas.save()
         base_y = MARGIN + 22 + PANEL * 0.5 + (n - 1) * lift / 2 - k * lift
-        canvas.translate(MARGIN + 3 * (PANEL + MARGIN) + PANEL / 2, base_y)
-        matrix = skia.Matrix()
-        matrix.setAll(0.9, -0.55, 0.0, 0.3, squash, 0.0, 0.0, 0.0, 1.0)
-        canvas.concat(matrix)
-        size = max(h, w) * fit * small
-        canvas.drawRect(skia.Rect.MakeXYWH(-size / 2, -size / 2, size, size), plane)
-        canvas.scale(scale * small, scale * small)
-        canvas.translate(-ox - drawing.canvas.scale * w / 2, -oy - drawing.canvas.scale * h / 2)
-        path = skia_path(layer.path)
+        out.append(f'<g transform="translate({x3 + PANEL / 2:.4f} {base_y:.4f}) matrix(0.9 0.3 -0.55 {0.45} 0 0)">')
+        out.append(
+            f'<rect x="{-size / 2:.4f}" y="{-size / 2:.4f}" width="{size:.4f}" height="{size:.4f}" fill="none" '
+            f'stroke="rgb(150,150,150)" stroke-opacity="{120 / 255:.4f}"/>'
+        )
+        cx = -ox - drawing.canvas.scale * w / 2
+        cy = -oy - drawing.canvas.scale * h / 2
+        out.append(f'<g transform="scale({scale * small:.6g}) translate({cx:.6g} {cy:.6g})">')
+        d = path_data(layer.path, 4)
+        rule = ' fill-rule="evenodd"' if len(layer.path.subpaths) > 1 else ""
         if layer.path.filled:  # solid ink: its own colour, so that the layers stay apart
-            canvas.drawPath(path, skia.Paint(AntiAlias=True, Color=_colour(k, 255)))
+            out.append(f'<path d="{d}" fill="{_rgb(k)}"{rule}/>')
         else:
-            if layer.path.closed:
-                canvas.drawPath(path, skia.Paint(AntiAlias=True, Color=_colour(k, 235)))
-            canvas.drawPath(path, full)
-        canvas.restore()
-    canvas.restore()
-    del x0, y0
-    pixels = surface.makeImageSnapshot().toarray(colorType=skia.kRGBA_8888_ColorType)
-    return _with_words(pixels[..., :3], words)
+            fill = f'fill="{_rgb(k)}" fill-opacity="{235 / 255:.4f}"' if layer.path.closed else 'fill="none"'
+            out.append(
+                f'<path d="{d}" {fill}{rule} stroke="#000" stroke-width="{icon.stroke_width_user:.6g}" '
+                'stroke-linejoin="round" stroke-linecap="round"/>'
+            )
+        out.append("</g></g>")
+    out.append("</g></svg>")
+    return "\n".join(out), images, words, (width, height)
+
+
+def _rgb(k: int) -> str:
+    r, g, b = PALETTE[k % len(PALETTE)]
+    return f"rgb({r},{g},{b})"
+
+
+def _png_base64(rgb: np.ndarray) -> str:
+    import base64
+    import io
+
+    from PIL import Image
+
+    buf = io.BytesIO()
+    Image.fromarray(np.ascontiguousarray(rgb), "RGB").save(buf, format="PNG", compress_level=1)
+    return base64.b64encode(buf.getvalue()).decode("ascii")
 
 
 def _with_words(rgb: np.ndarray, words) -> bytes:
@@ -200,10 +210,3 @@ def _label_spot(mask: np.ndarray) -> tuple[float, float, float]:
     k = int(np.argmin((ys - cy) ** 2 + (xs - cx) ** 2))
     y, x = int(ys[k]), int(xs[k])
     return float(x - 1 + cols[0]) + 0.5, float(y - 1 + rows[0]) + 0.5, float(dist[y, x])
-
-
-def _gray_image(gray: np.ndarray):
-    import skia
-
-    rgba = np.dstack([gray, gray, gray, np.full_like(gray, 255)])
-    return skia.Image.fromarray(np.ascontiguousarray(rgba), colorType=skia.kRGBA_8888_ColorType)

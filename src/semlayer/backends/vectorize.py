@@ -777,11 +777,14 @@ four open strokes in five as editable centre lines."""
 def stroked_mask(chains: Sequence[np.ndarray], origin: np.ndarray, box: tuple[slice, slice], w: float) -> np.ndarray:
     """The pixels of ``box`` that the ``chains`` (pixels, relative to ``origin``) paint,
     stroked with width ``w``, round caps and joins (coverage >= 0.5)."""
-    import skia
+    from semlayer import raster
 
     rs, cs = box
     h, wd = rs.stop - rs.start, cs.stop - cs.start
     shift = origin - np.array([cs.start, rs.start], dtype=np.float64)
+    skia = raster.skia_or_none()
+    if skia is None:  # no system OpenGL (see semlayer.raster)
+        return raster.stroked_mask_numpy(chains, shift, (h, wd), float(w))
     path = skia.Path()
     for sub in chains:
         if len(sub) == 0:

@@ -25,8 +25,7 @@ def render_svg(svg_bytes: bytes, canvas: Canvas) -> np.ndarray:
     """Ink coverage (1 - luminance over white) of an SVG on ``canvas``, float32 (H, W)."""
     import xml.etree.ElementTree as ET
 
-    import skia
-
+    from semlayer import raster
     from semlayer.io.svg_safe import SVG_NS, XLINK_NS, expand_uses, local_name
 
     ET.register_namespace("", SVG_NS)  # serialize without ns0: prefixes (skia needs plain tags)
@@ -48,6 +47,11 @@ def render_svg(svg_bytes: bytes, canvas: Canvas) -> np.ndarray:
     root.set("height", str(canvas.height * 1.0 * vh / (canvas.scale * canvas.height)))
     root.set("preserveAspectRatio", "xMinYMin meet")
     data = ET.tostring(root)
+    skia = raster.skia_or_none()
+    if skia is None:  # no system OpenGL: resvg draws it (see semlayer.raster)
+        rgb = raster.render_svg_rgb_resvg(data, canvas.width, canvas.height).astype(np.float32) / 255.0
+        lum = rgb[..., 0] * 0.2126 + rgb[..., 1] * 0.7152 + rgb[..., 2] * 0.0722
+        return np.clip(1.0 - lum, 0.0, 1.0)
     dom = skia.SVGDOM.MakeFromStream(skia.MemoryStream(data, True))
     if dom is None:
         raise InputError("SVG could not be rendered")

@@ -203,7 +203,7 @@ def fill_rings(rings: list[np.ndarray], shape: tuple[int, int], *, evenodd: bool
     """Rasterize closed polylines (pixel coordinates) to a bool mask: a pixel is inside when
     its centre is (non-zero winding unless ``evenodd``). Only the rings' bounding box is
     rendered."""
-    import skia
+    from semlayer import raster
 
     h, w = shape
     rings = [r for r in rings if len(r) >= 3]
@@ -216,6 +216,10 @@ def fill_rings(rings: list[np.ndarray], shape: tuple[int, int], *, evenodd: bool
     x1 = min(w, int(np.ceil(allpts[:, 0].max())) + 2)
     y1 = min(h, int(np.ceil(allpts[:, 1].max())) + 2)
     if x1 <= x0 or y1 <= y0:
+        return out
+    skia = raster.skia_or_none()
+    if skia is None:  # no system OpenGL (see semlayer.raster)
+        out[y0:y1, x0:x1] = raster.fill_rings_numpy(rings, (x0, y0), (y1 - y0, x1 - x0), evenodd)
         return out
     surface = skia.Surface(x1 - x0, y1 - y0)
     canvas = surface.getCanvas()

@@ -364,3 +364,21 @@ def test_the_background_of_a_negative_tile_can_be_given(tmp_path, capsys):
     assert 0.08 < bar.mean() < 0.12 and tile.mean() > 0.85  # the bar is 9.7 % of the frame
     assert main(["decompose", str(src), "-o", str(tmp_path / "x.svg"), "--background", "grey"]) == 2
     assert not (tmp_path / "x.svg").exists()
+
+
+def test_a_system_library_that_will_not_load_gets_a_hint_not_an_internal_error(monkeypatch, tmp_path, capsys):
+    import semlayer.pipeline
+
+    def no_gl(*args, **kwargs):
+        raise ImportError("libEGL.so.1: cannot open shared object file: No such file or directory")
+
+    monkeypatch.setattr(semlayer.pipeline, "decompose", no_gl)
+    out = tmp_path / "o.svg"
+    from pathlib import Path
+
+    example = Path(__file__).resolve().parent.parent / "examples" / "camera.svg"
+    code = main(["decompose", str(example), "-o", str(out)])
+    err = capsys.readouterr().err
+    assert code == 1 and not out.exists()
+    assert err.count("\n") == 1 and "internal error" not in err
+    assert "libEGL.so.1" in err and "apt-get install libgl1 libegl1" in err

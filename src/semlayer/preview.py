@@ -8,12 +8,12 @@ Four panels side by side, as in the paper's figure of progressive outputs:
    outline, so the geometry that upper parts hide shows through;
 4. an exploded 2.5D view: the layers drawn on tilted planes, bottom to top.
 
-The shapes are drawn with skia; the words and part ids with Pillow's built-in font, after
-skia is done. Any skia typeface goes through the system's font manager (fontconfig on
-Linux): on a machine without fonts (a slim container) skia cannot make one at all, and
-with a fontconfig configuration newer than the one bundled in skia's wheel it prints a
-warning on every call. Pillow's default font is compiled into Pillow, so the sheet is the
-same on every machine.
+The shapes are one SVG sheet, drawn by skia's SVG DOM (its two bitmap panels by skia's
+canvas), or by resvg where skia cannot load (``semlayer.raster``). The words and part ids
+are written with Pillow's built-in font afterwards: a skia typeface goes through the
+system's font manager (fontconfig on Linux), which on a machine without fonts (a slim
+container) cannot make one at all, and which prints a warning on every call where the
+system's fontconfig configuration is newer than the one in skia's wheel.
 """
 
 from __future__ import annotations

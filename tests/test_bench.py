@@ -206,3 +206,23 @@ def test_bootstrap_interval_holds_the_mean_and_narrows_with_more_cases():
     assert bench.bootstrap_interval([None]) is None
     with pytest.raises(ValueError, match="level"):
         bench.bootstrap_interval(few, level=1.5)
+
+
+def test_bench_workers_started_by_spawn_score_as_one_process_does(tmp_path, monkeypatch):
+    # Windows has no fork: the pool then spawns its workers, which import everything anew.
+    import multiprocessing as mp
+
+    from semlayer import parallel
+
+    cases = tmp_path / "cases"
+    _write_cases(cases)
+    scores = []
+    for jobs in ("1", "2"):
+        if jobs == "2":
+            monkeypatch.setattr(mp, "get_all_start_methods", lambda: ["spawn"])
+            assert parallel.pool_context().get_start_method() == "spawn"
+        out = tmp_path / f"out{jobs}"
+        assert bench.main([str(cases), "--out", str(out), "--jobs", jobs, "-q", "--gallery", "0"]) == 0
+        runs = json.loads((out / "results.json").read_text())["runs"]
+        scores.append([(c["case"], c["seg_miou"], c["fidelity"]) for run in runs for c in run["cases"]])
+    assert scores[0] == scores[1] and len(scores[0]) == 2

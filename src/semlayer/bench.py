@@ -480,9 +480,9 @@ def run_bench(
             if bar:
                 bar.update(1)
     else:
-        import multiprocessing as mp
+        from semlayer.parallel import pool_context
 
-        with mp.get_context("fork").Pool(jobs) as pool:
+        with pool_context().Pool(jobs) as pool:
             for r in pool.imap(_run_case, tasks, chunksize=len(runs)):
                 rows.append(r)
                 if bar:

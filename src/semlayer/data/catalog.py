@@ -175,9 +175,9 @@ def run_parallel(fn, items: list, *, jobs: int | None, progress: bool, desc: str
             if bar:
                 bar.update(1)
     else:
-        import multiprocessing as mp
+        from semlayer.parallel import pool_context
 
-        with mp.get_context("spawn" if os.name == "nt" else "fork").Pool(jobs) as pool:
+        with pool_context().Pool(jobs) as pool:
             for r in pool.imap(fn, items, chunksize=8):
                 results.append(r)
                 if bar:

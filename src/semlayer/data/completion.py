@@ -353,9 +353,9 @@ def build_completion(
             if bar:
                 bar.update(st["rows"])
     else:
-        import multiprocessing as mp
+        from semlayer.parallel import pool_context
 
-        with mp.get_context("fork").Pool(jobs, initializer=_init_worker, initargs=(pool,)) as workers:
+        with pool_context().Pool(jobs, initializer=_init_worker, initargs=(pool,)) as workers:
             for st in workers.imap_unordered(build_shard, tasks):
                 if bar:
                     bar.update(st["rows"])

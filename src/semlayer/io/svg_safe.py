@@ -80,7 +80,29 @@ def parse_svg(data: bytes, *, images: bool = False, animations: bool | float = T
     expand_uses(root, warnings)
     resolve_switches(root)
     normalise_colours(root)
+    cut_path_data_at_errors(root, warnings)
     return root, warnings
+
+
+def cut_path_data_at_errors(root: ET.Element, warnings: list[str]) -> None:
+    """Each ``<path>``'s data cut at its first error (:mod:`semlayer.io.path_data`), with one
+    warning for them all."""
+    from semlayer.io.path_data import valid_prefix
+
+    cut = []
+    for elem in root.iter():
+        if not isinstance(elem.tag, str) or local_name(elem.tag) != "path" or "d" not in elem.attrib:
+            continue
+        prefix, error = valid_prefix(elem.attrib["d"])
+        if error is not None:
+            cut.append(error)
+            elem.attrib["d"] = prefix
+    if cut:
+        where = f"character {cut[0]}" if len(cut) == 1 else f"characters {', '.join(map(str, cut[:3]))}" + (" ..." if len(cut) > 3 else "")
+        warnings.append(
+            f"path data with an error drawn up to it, as browsers do ({len(cut)} path{'s' if len(cut) > 1 else ''}, "
+            f"first error at {where})"
+        )
 
 
 def _nesting(root: ET.Element) -> int:

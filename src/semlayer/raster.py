@@ -13,8 +13,10 @@ default pipeline then draws with what needs no system library:
   half the stroke of the line (what skia's anti-aliased stroke covers at least half of).
 
 ``SEMLAYER_RENDERER=fallback`` picks these on any machine (the tests run the whole pipeline
-so); ``skia`` insists on skia. The dataset builders and the benchmark's reading of output
-SVGs still need skia.
+so); ``skia`` fails where skia cannot load instead of falling back. resvg also draws, where
+skia loads, the input documents that use what skia's SVG DOM leaves out
+(``stages.rasterize._beyond_skias_svg_dom``). The dataset builders and the benchmark's
+reading of ground truth still need skia.
 """
 
 from __future__ import annotations

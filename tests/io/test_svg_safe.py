@@ -79,8 +79,9 @@ def test_a_symbol_and_a_plain_href_use_draw_like_their_copies():
     head = b'<svg xmlns="http://www.w3.org/2000/svg" xmlns:xlink="http://www.w3.org/1999/xlink" viewBox="0 0 24 24">'
     twin = head + SQUARE + b'<circle cx="15" cy="15" r="4" fill="none" stroke="#000" stroke-width="2"/></svg>'
     symbol = (
-        head + b'<symbol id="s" viewBox="0 0 10 10"><circle cx="5" cy="5" r="5" fill="none" stroke="#000" '
-        b'stroke-width="2.5"/></symbol>' + SQUARE + b'<use xlink:href="#s" x="11" y="11" width="8" height="8"/></svg>'
+        head + b'<symbol id="s" viewBox="0 0 10 10" overflow="visible"><circle cx="5" cy="5" r="5" fill="none" '
+        b'stroke="#000" stroke-width="2.5"/></symbol>' + SQUARE
+        + b'<use xlink:href="#s" x="11" y="11" width="8" height="8"/></svg>'
     )
     plain = (
         head + b'<defs><circle id="c" r="4" fill="none" stroke="#000" stroke-width="2"/></defs>' + SQUARE
@@ -94,6 +95,10 @@ def test_a_symbol_and_a_plain_href_use_draw_like_their_copies():
         assert len(curves) == 2  # the square and the circle, once each
     root, _ = parse_svg(plain)
     assert not [el for el in root.iter() if local_name(el.tag) == "use"]
+    # Without overflow="visible" the symbol's viewport clips the stroke that runs past it,
+    # as SVG says and browsers draw it.
+    clipped = _ink(symbol.replace(b' overflow="visible"', b""))
+    assert np.count_nonzero(want & ~clipped) > 0.05 * np.count_nonzero(want) and not np.any(clipped & ~want)
 
 
 def test_use_references_to_themselves_or_bombs_are_refused_and_missing_ones_warned():

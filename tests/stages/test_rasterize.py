@@ -219,3 +219,21 @@ def test_stroke_width_of_slanted_strokes_in_a_small_bitmap_is_not_overestimated(
     )
     drawing = rasterize(read_icon(bitmap_of(svg, size)))
     assert drawing.stroke_width == pytest.approx(2 / 24 * 512, rel=0.02)
+
+
+def test_markers_are_drawn_as_browsers_draw_them(monkeypatch):
+    # skia's SVG DOM leaves markers out; such a document is drawn by resvg.
+    arrow = (
+        b'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 24 24"><defs><marker id="a" viewBox="0 0 10 10" '
+        b'refX="5" refY="5" markerWidth="4" markerHeight="4" orient="auto"><path d="M0 0L10 5L0 10z"/></marker>'
+        b'</defs><path d="M3 12h14" stroke="#000" stroke-width="2" fill="none" marker-end="url(#a)"/>'
+        b'<circle cx="12" cy="12" r="10" fill="none" stroke="#000" stroke-width="1.5"/></svg>'
+    )
+    bare = arrow.replace(b' marker-end="url(#a)"', b"")
+    with_head = rasterize(read_icon(arrow)).ink  # skia loads here, and still draws no marker
+    monkeypatch.setenv("SEMLAYER_RENDERER", "fallback")  # the bare drawing by resvg too
+    without = rasterize(read_icon(bare)).ink
+    head = with_head & ~without
+    assert np.count_nonzero(head) > 5000  # the arrowhead: 8 x 8 user units (170 px) centred at x = 17
+    ys, xs = np.nonzero(head)
+    assert xs.min() > 250 and abs(ys.mean() - 256) < 10

@@ -218,7 +218,7 @@ def expand_uses(root: ET.Element, warnings: list[str]) -> None:
         if any(moves):
             group.set("transform", " ".join(m for m in moves if m))
         if local_name(target.tag) == "symbol":
-            inner = ET.Element(f"{{{SVG_NS}}}svg", {k: v for k, v in target.attrib.items() if k in ("viewBox", "preserveAspectRatio")})
+            inner = ET.Element(f"{{{SVG_NS}}}svg", {k: v for k, v in target.attrib.items() if k in ("viewBox", "preserveAspectRatio", "overflow", "style")})
             inner.set("width", use.get("width", "100%"))
             inner.set("height", use.get("height", "100%"))
             inner.extend(copy.deepcopy(list(target)))

@@ -48,10 +48,17 @@ def render_svg(svg_bytes: bytes, canvas: Canvas) -> np.ndarray:
     root.set("preserveAspectRatio", "xMinYMin meet")
     data = ET.tostring(root)
     skia = raster.skia_or_none()
-    if skia is None:  # no system OpenGL: resvg draws it (see semlayer.raster)
-        rgb = raster.render_svg_rgb_resvg(data, canvas.width, canvas.height).astype(np.float32) / 255.0
-        lum = rgb[..., 0] * 0.2126 + rgb[..., 1] * 0.7152 + rgb[..., 2] * 0.0722
-        return np.clip(1.0 - lum, 0.0, 1.0)
+    if skia is None or _beyond_skias_svg_dom(root, local_name):
+        # No system OpenGL, or what skia's SVG DOM lacks: resvg draws it (semlayer.raster),
+        # and skia, where it loads, draws what resvg cannot.
+        try:
+            rgb = raster.render_svg_rgb_resvg(data, canvas.width, canvas.height).astype(np.float32) / 255.0
+        except InputError:
+            if skia is None:
+                raise
+        else:
+            lum = rgb[..., 0] * 0.2126 + rgb[..., 1] * 0.7152 + rgb[..., 2] * 0.0722
+            return np.clip(1.0 - lum, 0.0, 1.0)
     dom = skia.SVGDOM.MakeFromStream(skia.MemoryStream(data, True))
     if dom is None:
         raise InputError("SVG could not be rendered")
@@ -63,6 +70,23 @@ def render_svg(svg_bytes: bytes, canvas: Canvas) -> np.ndarray:
     rgba = surface.makeImageSnapshot().toarray().astype(np.float32) / 255.0  # BGRA order
     lum = rgba[..., 2] * 0.2126 + rgba[..., 1] * 0.7152 + rgba[..., 0] * 0.0722
     return np.clip(1.0 - lum, 0.0, 1.0)
+
+
+def _beyond_skias_svg_dom(root, local_name) -> bool:
+    """Whether the document uses what skia's SVG DOM does not draw as SVG says (and browsers
+    and resvg do): markers (an arrowhead's ``marker-end``), which it leaves out, and a
+    nested ``<svg>`` (what an expanded ``<symbol>`` becomes), which it does not clip to its
+    viewport."""
+    for el in root.iter():
+        if not isinstance(el.tag, str):
+            continue
+        if el is not root and local_name(el.tag) == "svg":
+            return True
+        for key, value in el.attrib.items():
+            name = local_name(key)
+            if name.startswith("marker-") or (name == "style" and "marker" in value):
+                return True
+    return False
 
 
 def svg_coverage(svg_bytes: bytes, canvas: Canvas) -> tuple[np.ndarray, float | None]:

@@ -237,3 +237,12 @@ def test_markers_are_drawn_as_browsers_draw_them(monkeypatch):
     assert np.count_nonzero(head) > 5000  # the arrowhead: 8 x 8 user units (170 px) centred at x = 17
     ys, xs = np.nonzero(head)
     assert xs.min() > 250 and abs(ys.mean() - 256) < 10
+
+
+def test_a_stroke_painted_under_its_fill_shows_only_its_outer_half(monkeypatch):
+    ring = '<circle cx="12" cy="12" r="8" fill="#fff" stroke="#000" stroke-width="4"{}/>'
+    doc = '<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 24 24">{}</svg>'
+    under = rasterize(read_icon(doc.format(ring.format(' paint-order="stroke"')).encode()))
+    over = rasterize(read_icon(doc.format(ring.format("")).encode()))
+    assert 0.4 < np.count_nonzero(under.ink) / np.count_nonzero(over.ink) < 0.6  # outer 2 of 4 units
+    assert abs(under.stroke_width - over.stroke_width / 2) < 1.5

@@ -319,6 +319,8 @@ def _common_stroke_width(root) -> float | None:
                         style[k.strip()] = v.strip()
         if "transform" in elem.attrib or (local_name(elem.tag) == "svg" and elem is not root):
             return False  # scaled (a transform, a nested viewport): the width is not as written
+        if "paint-order" in elem.attrib or "paint-order" in elem.attrib.get("style", ""):
+            return False  # a stroke under its fill shows half its width
         if local_name(elem.tag) in shapes:
             stroked = style.get("stroke", "none") not in ("none", "transparent")
             fill = style.get("fill", "black")

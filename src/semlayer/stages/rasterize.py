@@ -74,9 +74,9 @@ def render_svg(svg_bytes: bytes, canvas: Canvas) -> np.ndarray:
 
 def _beyond_skias_svg_dom(root, local_name) -> bool:
     """Whether the document uses what skia's SVG DOM does not draw as SVG says (and browsers
-    and resvg do): markers (an arrowhead's ``marker-end``), which it leaves out, and a
-    nested ``<svg>`` (what an expanded ``<symbol>`` becomes), which it does not clip to its
-    viewport."""
+    and resvg do): markers (an arrowhead's ``marker-end``), which it leaves out; a nested
+    ``<svg>`` (what an expanded ``<symbol>`` becomes), which it does not clip to its
+    viewport; and ``paint-order`` (a stroke painted under its fill), which it ignores."""
     for el in root.iter():
         if not isinstance(el.tag, str):
             continue
@@ -84,7 +84,9 @@ def _beyond_skias_svg_dom(root, local_name) -> bool:
             return True
         for key, value in el.attrib.items():
             name = local_name(key)
-            if name.startswith("marker-") or (name == "style" and "marker" in value):
+            if name.startswith("marker-") or name == "paint-order":
+                return True
+            if name == "style" and ("marker" in value or "paint-order" in value):
                 return True
     return False
 

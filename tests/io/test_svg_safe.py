@@ -138,3 +138,17 @@ def test_functional_colours_become_hex_the_renderer_reads():
     root, _ = parse_svg(head + b'<rect width="5" height="5" fill="rgba(255,0,0,0.5)"/></svg>')
     rect = next(el for el in root.iter() if local_name(el.tag) == "rect")
     assert rect.get("fill") == "#ff0000" and rect.get("fill-opacity") == "0.502"
+
+
+def test_an_inkscape_file_reads_without_warnings():
+    doc = (
+        b'<?xml version="1.0" encoding="UTF-8" standalone="no"?><svg xmlns="http://www.w3.org/2000/svg" '
+        b'xmlns:rdf="http://www.w3.org/1999/02/22-rdf-syntax-ns#" xmlns:sodipodi="http://sodipodi.sourceforge.net/DTD/sodipodi-0.dtd" '
+        b'xmlns:inkscape="http://www.inkscape.org/namespaces/inkscape" viewBox="0 0 24 24" inkscape:version="1.0">'
+        b'<metadata><rdf:RDF/></metadata><sodipodi:namedview pagecolor="#ffffff" id="nv"/>'
+        b'<g inkscape:label="Layer 1" inkscape:groupmode="layer"><circle style="fill:none;stroke:#000000;stroke-width:2" '
+        b'cx="12" cy="12" r="8"/></g></svg>'
+    )
+    root, warnings = parse_svg(doc)
+    assert warnings == []
+    assert not [el for el in root.iter() if local_name(el.tag) == "metadata"]

@@ -340,7 +340,8 @@ def _check(elem: ET.Element, problems: list[str], warnings: list[str], *, images
             continue
         if name in _DROP:
             elem.remove(child)
-            warnings.append(f"ignored <{name}> element")
+            if name != "metadata":  # an editor's notes (Inkscape writes one into every file)
+                warnings.append(f"ignored <{name}> element")
             continue
         if name == "image" and images and EMBEDDED_IMAGE.match(embedded_image_href(child)):
             continue

@@ -152,3 +152,31 @@ def test_an_inkscape_file_reads_without_warnings():
     root, warnings = parse_svg(doc)
     assert warnings == []
     assert not [el for el in root.iter() if local_name(el.tag) == "metadata"]
+
+
+def test_css_custom_properties_are_substituted_as_browsers_do():
+    from semlayer.io.svg_safe import to_bytes
+
+    svg = b'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 24 24">'
+    cases = [
+        # Declared on :root in a style sheet, used through a class.
+        (svg + b'<style>:root{--ink:#000;--w:2px}.a{fill:none;stroke:var(--ink);stroke-width:var(--w)}</style>'
+         b'<circle class="a" cx="12" cy="12" r="8"/></svg>', "stroke:#000", "stroke-width:2px"),
+        # Inherited from an ancestor's style attribute; a fallback; a variable naming one.
+        (svg + b'<g style="--a:var(--b);--b:#000"><circle cx="12" cy="12" r="8" fill="none" '
+         b'style="stroke:var(--a)" stroke-width="var(--w, 2)"/></g></svg>', "stroke:#000", 'stroke-width="2"'),
+    ]
+    for doc, *expect in cases:
+        root, warnings = parse_svg(doc)
+        text = to_bytes(root).decode()
+        assert "var(" not in text and "--" not in text and warnings == []
+        for piece in expect:
+            assert piece in text
+        assert _ink(doc).sum() > 500  # both renderers lack var(): drawn only once substituted
+    # No value and no fallback: the declaration goes, and the parent's stroke is inherited.
+    orphan = svg.replace(b">", b' stroke="#000">', 1) + (
+        b'<circle cx="12" cy="12" r="8" fill="none" stroke="var(--none)" stroke-width="2"/></svg>'
+    )
+    root, warnings = parse_svg(orphan)
+    assert "var(" not in to_bytes(root).decode() and any("var() with no value" in w for w in warnings)
+    assert _ink(orphan).sum() > 500

@@ -75,6 +75,7 @@ def parse_svg(data: bytes, *, images: bool = False, animations: bool | float = T
     if problems:
         raise InputError("unsafe or unsupported SVG: " + "; ".join(sorted(set(problems))))
     inline_css(root, warnings)
+    resolve_css_variables(root, warnings)
     frame = None if isinstance(animations, bool) else float(animations)
     settle_animations(root, warnings, apply=animations is not False, at=frame)
     expand_uses(root, warnings)
@@ -278,6 +279,9 @@ def _css_rules(text: str, warnings: list[str]) -> list[tuple[tuple[int, int, int
         decls = m.group(2).strip()
         for sel in m.group(1).split(","):
             sel = sel.strip()
+            if sel == ":root":  # the document's root (where custom properties are declared)
+                rules.append(((0, 1, 0), len(rules), ":root", set(), None, decls))
+                continue
             simple = _CSS_SIMPLE.match(sel)
             if not sel or simple is None or not (simple.group(1) or simple.group(2)):
                 if sel:
@@ -316,12 +320,85 @@ def inline_css(root: ET.Element, warnings: list[str]) -> None:
         decls = [
             d
             for _, _, kind, need, ident, d in rules
-            if (kind == "*" or kind == tag) and need <= classes and (ident is None or ident == own_id)
+            if (kind == "*" or kind == tag or (kind == ":root" and el is root))
+            and need <= classes
+            and (ident is None or ident == own_id)
         ]
         if decls:
             own = el.get("style", "").strip()
             merged = ";".join(d.strip().strip(";") for d in decls + [own] if d.strip().strip(";"))
             el.set("style", merged.replace("!important", ""))
+
+
+_VAR = re.compile(r"var\(\s*(--[\w-]+)\s*(?:,([^()]*(?:\([^()]*\)[^()]*)*))?\)")
+
+
+def resolve_css_variables(root: ET.Element, warnings: list[str]) -> None:
+    """Substitute CSS custom properties (``--name: value`` in a ``style``, inherited by the
+    element's descendants) for each ``var(--name, fallback)`` in styles and presentation
+    attributes, as browsers do (neither renderer has them: resvg drops such paint, skia's
+    SVG DOM guesses). A declaration whose variable has no value and no fallback is dropped:
+    the property is then inherited, as CSS makes it. Run after :func:`inline_css`."""
+    if not any("var(" in v for el in root.iter() if isinstance(el.tag, str) for v in el.attrib.values()):
+        return
+
+    def substitute(value: str, props: dict[str, str], depth: int = 0) -> str | None:
+        def one(m: re.Match) -> str:
+            got = props.get(m.group(1))
+            if got is None:
+                got = m.group(2)
+            if got is None or depth > 8:
+                raise KeyError(m.group(1))
+            inner = substitute(got.strip(), props, depth + 1)
+            if inner is None:
+                raise KeyError(m.group(1))
+            return inner
+
+        try:
+            return _VAR.sub(one, value)
+        except KeyError:
+            return None
+
+    missing: set[str] = set()
+
+    def walk(el: ET.Element, inherited: dict[str, str]) -> None:
+        props = inherited
+        style = el.get("style")
+        if style is not None:
+            decls = [d.split(":", 1) for d in style.split(";") if ":" in d]
+            custom = {k.strip(): v.strip() for k, v in decls if k.strip().startswith("--")}
+            if custom:
+                props = {**inherited, **custom}
+            kept = []
+            for k, v in decls:
+                k = k.strip()
+                if k.startswith("--"):
+                    continue
+                if "var(" in v:
+                    v = substitute(v.strip(), props)
+                    if v is None:
+                        missing.add(k)
+                        continue
+                kept.append(f"{k}:{v.strip()}")
+            if kept:
+                el.set("style", ";".join(kept))
+            else:
+                del el.attrib["style"]
+        for key, value in list(el.attrib.items()):
+            if key != "style" and "var(" in value:
+                new = substitute(value, props)
+                if new is None:
+                    missing.add(local_name(key))
+                    del el.attrib[key]
+                else:
+                    el.attrib[key] = new
+        for child in el:
+            if isinstance(child.tag, str):
+                walk(child, props)
+
+    walk(root, {})
+    if missing:
+        warnings.append(f"CSS var() with no value and no fallback for {', '.join(sorted(missing))}: inherited instead")
 
 
 EMBEDDED_IMAGE = re.compile(r"^\s*data:image/(png|jpeg|jpg|gif|bmp|webp|tiff);base64,", re.IGNORECASE)

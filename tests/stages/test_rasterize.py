@@ -246,3 +246,11 @@ def test_a_stroke_painted_under_its_fill_shows_only_its_outer_half(monkeypatch):
     over = rasterize(read_icon(doc.format(ring.format("")).encode()))
     assert 0.4 < np.count_nonzero(under.ink) / np.count_nonzero(over.ink) < 0.6  # outer 2 of 4 units
     assert abs(under.stroke_width - over.stroke_width / 2) < 1.5
+
+
+def test_a_stroke_width_in_em_is_a_browsers_16_px_font_size():
+    doc = '<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 24 24"><circle cx="12" cy="12" r="8" fill="none" stroke="#000" {}/></svg>'
+    em = rasterize(read_icon(doc.format('style="stroke-width:0.125em"').encode()))
+    units = rasterize(read_icon(doc.format('stroke-width="2"').encode()))
+    assert abs(np.count_nonzero(em.ink) - np.count_nonzero(units.ink)) < 0.02 * np.count_nonzero(units.ink)
+    assert abs(em.stroke_width - units.stroke_width) < 0.5

@@ -76,7 +76,11 @@ def _beyond_skias_svg_dom(root, local_name) -> bool:
     """Whether the document uses what skia's SVG DOM does not draw as SVG says (and browsers
     and resvg do): markers (an arrowhead's ``marker-end``), which it leaves out; a nested
     ``<svg>`` (what an expanded ``<symbol>`` becomes), which it does not clip to its
-    viewport; and ``paint-order`` (a stroke painted under its fill), which it ignores."""
+    viewport; ``paint-order`` (a stroke painted under its fill), which it ignores; and
+    lengths in ``em``, ``ex`` or ``rem`` (a browser's 16 px font), which it misreads."""
+    import re
+
+    font_relative = re.compile(r"\d(?:em|ex|rem)\b")
     for el in root.iter():
         if not isinstance(el.tag, str):
             continue
@@ -87,6 +91,8 @@ def _beyond_skias_svg_dom(root, local_name) -> bool:
             if name.startswith("marker-") or name == "paint-order":
                 return True
             if name == "style" and ("marker" in value or "paint-order" in value):
+                return True
+            if font_relative.search(value) and name not in ("d", "points", "viewBox"):
                 return True
     return False
 

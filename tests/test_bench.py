@@ -226,3 +226,22 @@ def test_bench_workers_started_by_spawn_score_as_one_process_does(tmp_path, monk
         runs = json.loads((out / "results.json").read_text())["runs"]
         scores.append([(c["case"], c["seg_miou"], c["fidelity"]) for run in runs for c in run["cases"]])
     assert scores[0] == scores[1] and len(scores[0]) == 2
+
+
+def test_bench_runs_where_skia_cannot_load(tmp_path):
+    """No system OpenGL: the cases' masks, the pipeline, the scores and the gallery without skia."""
+    import subprocess
+    import sys
+
+    cases = tmp_path / "cases"
+    _write_cases(cases)
+    block = "import sys; sys.modules['skia'] = None; from semlayer.cli import main; sys.exit(main())"
+    run = subprocess.run(
+        [sys.executable, "-c", block, "bench", str(cases), "--out", str(tmp_path / "out"), "--jobs", "1", "-q"],
+        capture_output=True, text=True, timeout=300,
+    )
+    assert run.returncode == 0, run.stderr
+    assert "internal error" not in run.stderr
+    runs = json.loads((tmp_path / "out" / "results.json").read_text())["runs"]
+    assert all(c["ok"] for c in runs[0]["cases"]) and len(runs[0]["cases"]) == 2
+    assert min(c["seg_miou"] for c in runs[0]["cases"]) > 0.9

@@ -239,3 +239,28 @@ def test_every_dev_case_draws_the_same_ink_as_svg_and_as_png():
         < INK_AGREEMENT
     }
     assert not low
+
+
+def test_contract_masks_where_skia_cannot_load_match_skias(monkeypatch):
+    """Without system OpenGL, resvg draws each part: the same masks up to edge pixels."""
+    import sys
+
+    from semlayer import raster
+
+    svg = ('<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 64 32">'
+           '<path data-part="a" d="M8 8H24V24H8Z"/>'
+           '<path data-part="b" style="fill:none;stroke:#000;stroke-width:2" d="M40 4H56V28H40Z"/>'
+           '<path data-part="c" fill="#fff" stroke="#000" stroke-width="3" stroke-linejoin="round" '
+           'stroke-linecap="round" fill-rule="evenodd" d="M30 16C30 6 50 6 50 16C50 26 30 26 30 16ZM36 16H44"/></svg>')
+    doc = read_layered_svg(svg)
+    with_skia = amodal_masks(doc, 256)
+    monkeypatch.setenv("SEMLAYER_RENDERER", "fallback")
+    monkeypatch.setattr(raster, "_skia", raster._UNSET)
+    monkeypatch.setitem(sys.modules, "skia", None)  # import skia now raises ImportError
+    assert raster.skia_or_none() is None
+    without = amodal_masks(doc, 256)
+    assert without.shape == with_skia.shape
+    assert without[0].sum() == 64 * 64  # 4 px per unit, the view box centred: rows 64 on
+    assert without[0, 96:160, 32:96].all()
+    for a, b in zip(with_skia, without):
+        assert (a & b).sum() / (a | b).sum() > 0.98

@@ -159,6 +159,41 @@ def test_data_cli_cases_and_segmentation(tmp_path, capsys):
     assert not (tmp_path / "ev").exists()
 
 
+def test_data_builders_run_where_skia_cannot_load(tmp_path):
+    """No system OpenGL: cases, segmentation and completion data drawn by resvg; the cases'
+    SVG files (exact booleans) are the same as with skia, their bitmaps all but the same."""
+    import subprocess
+
+    from semlayer.data.catalog import load_catalog
+
+    _icons_json(tmp_path / "icons")
+    entries = load_catalog(tmp_path / "icons", cache_dir=None, jobs=1)
+    split = max(("dev", "tune", "train"), key=lambda s: sum(e.split == s for e in entries))
+    block = "import sys; sys.modules['skia'] = None; from semlayer.cli import main; sys.exit(main())"
+    common = ["--source", str(tmp_path / "icons"), "--norm-cache", "", "--jobs", "1", "--split", split]
+    cases = ["cases", *common, "--sets", "toyset=2", "--stroke-widths", "4,8", "--min-occluded", "0", "--variants"]
+    for runner, out in ((["-m", "semlayer.cli"], "skia"), (["-c", block], "resvg")):
+        for cmd in (cases + ["--out", str(tmp_path / out / "cases")],
+                    ["segmentation", *common, "--limit", "1", "--out", str(tmp_path / out / "seg")],
+                    ["completion", *common, "--count", "3", "--no-progress", "--out", str(tmp_path / out / "comp")]):
+            run = subprocess.run([sys.executable, *runner, "data", *cmd], capture_output=True, text=True, timeout=300)
+            assert run.returncode == 0, run.stderr
+            assert "error" not in run.stderr
+    folders = sorted(p.name for p in (tmp_path / "skia" / "cases").iterdir() if p.is_dir())
+    assert folders and folders == sorted(p.name for p in (tmp_path / "resvg" / "cases").iterdir() if p.is_dir())
+    for name in folders:
+        for f in ("gt.svg", "input.svg", "silhouette.svg", "knockout.svg"):
+            assert (tmp_path / "skia" / "cases" / name / f).read_bytes() == (tmp_path / "resvg" / "cases" / name / f).read_bytes()
+    pngs = sorted((tmp_path / "skia").rglob("*.png"))
+    assert len(pngs) >= 2 + 2 + 3 * 3
+    for a in pngs:
+        b = tmp_path / "resvg" / a.relative_to(tmp_path / "skia")
+        ink_a = np.asarray(Image.open(a).convert("L")) < 128
+        ink_b = np.asarray(Image.open(b).convert("L")) < 128
+        assert ink_a.shape == ink_b.shape
+        assert (ink_a != ink_b).mean() < 0.01, a
+
+
 @pytest.mark.skipif(sys.platform == "win32", reason="shell script stands in for npm")
 def test_fetch_runs_npm_pack_and_unpacks(tmp_path):
     # A stand-in npm: `npm pack PKG --pack-destination DIR --json` writes DIR/<name>.tgz.

@@ -10,8 +10,9 @@ are SVG's: fill black, no stroke, width 1, miter joins, butt caps, nonzero.
 Both the benchmark's ground truth (``gt.svg``) and the predictions are read with this module,
 so their masks are computed identically: anti-aliased skia coverage thresholded at 0.5 on a
 square grid onto which the viewBox is fitted (centred, uniform scale). Where skia cannot load
-(no system OpenGL, :mod:`semlayer.raster`), resvg draws each part instead: the same rule,
-edge pixels rounded by another rasterizer.
+(no system OpenGL, :mod:`semlayer.raster`), resvg draws each part instead
+(:func:`semlayer.data.geometry.draw_resvg`): the same rule, edge pixels rounded by another
+rasterizer.
 """
 
 from __future__ import annotations
@@ -129,46 +130,14 @@ def amodal_masks(doc: LayeredDocument, size: int = 512) -> np.ndarray:
     The viewBox is fitted into the square (uniform scale, centred); a part that paints
     nothing gets an empty mask.
     """
-    from semlayer import raster
-
     placement = Placement.fit(doc.view_box, size)
     masks = np.zeros((len(doc.parts), size, size), dtype=bool)
-    if raster.skia_or_none() is None:
-        for k, part in enumerate(doc.parts):
-            masks[k] = _painted_mask_resvg(part, placement, size)
-        return masks
     for k, part in enumerate(doc.parts):
         path = to_skia(parse_path_data(part.d), fill_rule=part.fill_rule)
         masks[k] = (
             coverage([(path, part.spec)], (size, size), scale=placement.scale, offset=placement.offset) >= 0.5
         )
     return masks
-
-
-def _painted_mask_resvg(part: ContractPart, placement: Placement, size: int) -> np.ndarray:
-    """The area one part paints, drawn black on white by resvg and thresholded at half
-    coverage: bool ``(size, size)``."""
-    from xml.sax.saxutils import quoteattr
-
-    from semlayer import raster
-
-    spec = part.spec
-    paint = [f'fill="{"#000" if spec.fill else "none"}"', f'fill-rule="{part.fill_rule}"']
-    if spec.stroke_width > 0:
-        paint += [
-            'stroke="#000"',
-            f'stroke-width="{spec.stroke_width!r}"',
-            f"stroke-linejoin={quoteattr(spec.linejoin)}",
-            f"stroke-linecap={quoteattr(spec.linecap)}",
-            f'stroke-miterlimit="{spec.miter_limit!r}"',
-        ]
-    s, (ox, oy) = placement.scale, placement.offset
-    doc = (
-        f'<svg xmlns="http://www.w3.org/2000/svg" width="{size}" height="{size}" viewBox="0 0 {size} {size}">'
-        f'<g transform="matrix({s!r} 0 0 {s!r} {ox!r} {oy!r})"><path d={quoteattr(part.d)} {" ".join(paint)}/></g></svg>'
-    )
-    rgb = raster.render_svg_rgb_resvg(doc.encode(), size, size)
-    return rgb[..., 1] <= 127
 
 
 def layer_masks(text: str | bytes, size: int = 512) -> tuple[np.ndarray, np.ndarray]:

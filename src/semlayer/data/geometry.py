@@ -371,14 +371,18 @@ and ``a``)."""
 
 def _raster(path, box: tuple[int, int, int, int]) -> np.ndarray:
     """Pixels of ``box`` (x0, y0, x1, y1) whose centres ``path`` (``pathops.Path``) fills."""
+    x0, y0, x1, y1 = box
+    path = to_skia(from_pathops(path))
+    if isinstance(path, SvgPath):
+        ops = [(path, PaintSpec(fill=True), "#000")]
+        return draw_resvg(ops, (y1 - y0, x1 - x0), background="#fff", offset=(-x0, -y0), antialias=False) < 128
     import skia
 
-    x0, y0, x1, y1 = box
     surface = skia.Surface(x1 - x0, y1 - y0)
     canvas = surface.getCanvas()
     canvas.clear(skia.ColorWHITE)
     canvas.translate(-x0, -y0)
-    canvas.drawPath(to_skia(from_pathops(path)), skia.Paint(AntiAlias=False, Color=skia.ColorBLACK))
+    canvas.drawPath(path, skia.Paint(AntiAlias=False, Color=skia.ColorBLACK))
     return surface.makeImageSnapshot().toarray()[..., 1] < 128
 
 
@@ -491,8 +495,24 @@ def painted_region(path, stroke_width: float):
     return union(filled, stroke_outline(path, stroke_width))
 
 
+@dataclass(frozen=True)
+class SvgPath:
+    """What :func:`to_skia` gives where skia cannot load (no system OpenGL,
+    :mod:`semlayer.raster`): the path data and fill rule, drawn by resvg
+    (:func:`draw_resvg`) wherever a ``skia.Path`` would be drawn by skia."""
+
+    d: str
+    fill_rule: str = "nonzero"
+
+
 def to_skia(commands: Sequence[Command], *, fill_rule: str = "nonzero"):
-    """A ``skia.Path`` of ``commands``."""
+    """A ``skia.Path`` of ``commands`` (an :class:`SvgPath` where skia cannot load)."""
+    from semlayer import raster
+
+    if raster.skia_or_none() is None:
+        if fill_rule not in ("nonzero", "evenodd"):
+            raise ValueError(f"fill rule must be 'nonzero' or 'evenodd', got {fill_rule!r}")
+        return SvgPath(format_path_data(commands, decimals=6), fill_rule)
     import skia
 
     path = skia.Path()
@@ -528,6 +548,10 @@ def coverage(
     ``paths`` holds ``(skia.Path, PaintSpec)`` pairs in user units, mapped to pixels by
     ``pixel = scale * user + offset``; ``size`` is ``(H, W)``.
     """
+    if paths and isinstance(paths[0][0], SvgPath):
+        ops = [(path, spec, "#fff") for path, spec in paths]
+        gray = draw_resvg(ops, size, background="#000", scale=scale, offset=offset, antialias=antialias)
+        return gray.astype(np.float32) / 255.0
     import skia
 
     h, w = size
@@ -559,6 +583,44 @@ def _draw(canvas, path, spec: PaintSpec, color, antialias: bool) -> None:
         paint.setStrokeCap(getattr(skia.Paint, _CAPS.get(spec.linecap, "kButt_Cap")))
         paint.setStrokeMiter(spec.miter_limit)
         canvas.drawPath(path, paint)
+
+
+def draw_resvg(
+    ops: Sequence[tuple[SvgPath, PaintSpec, str]],
+    size: tuple[int, int],
+    *,
+    background: str,
+    scale: float = 1.0,
+    offset: tuple[float, float] = (0.0, 0.0),
+    antialias: bool = True,
+) -> np.ndarray:
+    """``(path, spec, colour)`` drawn in order on ``background`` by resvg, as :func:`coverage`
+    draws with skia (each path's fill, then its stroke, in its colour): the green channel,
+    uint8 ``(H, W)``."""
+    from xml.sax.saxutils import quoteattr
+
+    from semlayer import raster
+
+    h, w = size
+    crisp = "" if antialias else ' shape-rendering="crispEdges"'
+    body = []
+    for path, spec, color in ops:
+        paint = [f'fill="{color if spec.fill else "none"}"', f'fill-rule="{path.fill_rule}"']
+        if spec.stroke_width > 0:
+            paint += [
+                f'stroke="{color}"',
+                f'stroke-width="{spec.stroke_width!r}"',
+                f"stroke-linejoin={quoteattr(spec.linejoin)}",
+                f"stroke-linecap={quoteattr(spec.linecap)}",
+                f'stroke-miterlimit="{spec.miter_limit!r}"',
+            ]
+        body.append(f"<path d={quoteattr(path.d)} {' '.join(paint)}{crisp}/>")
+    doc = (
+        f'<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" viewBox="0 0 {w} {h}">'
+        f'<rect width="{w}" height="{h}" fill="{background}"/>'
+        f'<g transform="matrix({scale!r} 0 0 {scale!r} {offset[0]!r} {offset[1]!r})">{"".join(body)}</g></svg>'
+    )
+    return raster.render_svg_rgb_resvg(doc.encode(), w, h)[..., 1].copy()
 
 
 def painted_mask(

@@ -25,14 +25,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from semlayer import raster
 from semlayer.data.geometry import (
     Command,
     PaintSpec,
     Placement,
+    SvgPath,
     close_subpaths,
     coverage,
     format_path_data,
     difference,
+    draw_resvg,
     from_pathops,
     painted_region,
     parse_path_data,
@@ -104,7 +107,16 @@ def line_art(shapes: Shapes, stroke_width: float, size: int) -> np.ndarray:
 
 
 def line_art_of_paths(paths: Sequence, stroke_width: float, size: int) -> np.ndarray:
-    """:func:`line_art` of ``skia.Path`` objects, bottom to top."""
+    """:func:`line_art` of ``skia.Path`` objects (or :class:`SvgPath`), bottom to top."""
+    if paths and isinstance(paths[0], SvgPath):
+        fill = PaintSpec(fill=True)
+        stroke = PaintSpec(fill=False, stroke_width=stroke_width)  # round joins and caps
+        ops = []
+        for path in paths:
+            ops.append((path, fill, "#fff"))
+            if stroke_width > 0:
+                ops.append((path, stroke, "#000"))
+        return draw_resvg(ops, (size, size), background="#fff")
     import skia
 
     surface = skia.Surface(size, size)
@@ -122,13 +134,18 @@ def line_art_of_paths(paths: Sequence, stroke_width: float, size: int) -> np.nda
     return surface.makeImageSnapshot().toarray()[..., 1].copy()
 
 
-def _draw_black_white(shapes: Shapes, size: int, steps) -> np.ndarray:
+def _draw_black_white(shapes: Shapes, size: int, steps, svg_steps) -> np.ndarray:
+    """Each shape drawn with the skia paints ``steps`` in turn, on white; where skia cannot
+    load, with the ``(PaintSpec, colour)`` pairs ``svg_steps`` by resvg."""
+    paths = _skia_paths(shapes)
+    if paths and isinstance(paths[0], SvgPath):
+        return draw_resvg([(path, spec, color) for path in paths for spec, color in svg_steps], (size, size), background="#fff")
     import skia
 
     surface = skia.Surface(size, size)
     canvas = surface.getCanvas()
     canvas.clear(skia.ColorWHITE)
-    for path in _skia_paths(shapes):
+    for path in paths:
         for paint in steps:
             canvas.drawPath(path, paint)
     return surface.makeImageSnapshot().toarray()[..., 1].copy()
@@ -136,6 +153,9 @@ def _draw_black_white(shapes: Shapes, size: int, steps) -> np.ndarray:
 
 def silhouette_art(shapes: Shapes, stroke_width: float, size: int) -> np.ndarray:
     """Solid silhouette (every painted region black), uint8 ``(size, size)``."""
+    if raster.skia_or_none() is None:
+        spec = PaintSpec(fill=True, stroke_width=max(stroke_width, 0.0), linecap="butt")
+        return _draw_black_white(shapes, size, None, [(spec, "#000")])
     import skia
 
     paint = skia.Paint(AntiAlias=True, Color=skia.ColorBLACK, Style=skia.Paint.kStrokeAndFill_Style)
@@ -143,18 +163,21 @@ def silhouette_art(shapes: Shapes, stroke_width: float, size: int) -> np.ndarray
     paint.setStrokeJoin(skia.Paint.kRound_Join)
     if stroke_width <= 0:
         paint.setStyle(skia.Paint.kFill_Style)
-    return _draw_black_white(shapes, size, [paint])
+    return _draw_black_white(shapes, size, [paint], None)
 
 
 def knockout_art(shapes: Shapes, gap: float, size: int) -> np.ndarray:
     """Black filled parts, each upper part cut free by a white gap of ``gap`` px; uint8."""
+    if raster.skia_or_none() is None:
+        white = PaintSpec(fill=False, stroke_width=2.0 * gap, linecap="butt")
+        return _draw_black_white(shapes, size, None, [(white, "#fff"), (PaintSpec(fill=True), "#000")])
     import skia
 
     white = skia.Paint(AntiAlias=True, Color=skia.ColorWHITE, Style=skia.Paint.kStroke_Style)
     white.setStrokeWidth(2.0 * gap)
     white.setStrokeJoin(skia.Paint.kRound_Join)
     black = skia.Paint(AntiAlias=True, Color=skia.ColorBLACK, Style=skia.Paint.kFill_Style)
-    return _draw_black_white(shapes, size, [white, black])
+    return _draw_black_white(shapes, size, [white, black], None)
 
 
 def _pathops_shapes(shapes: Shapes) -> list:

@@ -199,3 +199,38 @@ def test_a_bad_backend_or_option_is_reported_once_before_any_output(library, tmp
     err = capsys.readouterr().err
     assert err.count(message) == 1 and "Traceback" not in err
     assert not out.exists()
+
+
+@pytest.mark.skipif(not hasattr(os, "fork"), reason="the fake crash reaches the workers by fork")
+@pytest.mark.parametrize("jobs", ["2", "3"])
+def test_a_worker_that_dies_costs_only_its_icon(tmp_path, monkeypatch, capsys, jobs):
+    """A segmentation fault or the out-of-memory killer takes the worker process with it; the
+    batch names that icon and decomposes every other one."""
+    import multiprocessing as mp
+    import signal
+
+    import semlayer.batch as batch
+
+    if mp.get_start_method(allow_none=True) not in (None, "fork"):
+        pytest.skip("workers are not forked here")
+    icons = tmp_path / "icons"
+    icons.mkdir()
+    for k in range(7):
+        (icons / f"i{k}.svg").write_bytes(CIRCLE_BEHIND_SQUARE if k % 2 else RING)
+    real = batch.run_one
+
+    def dies_on_i3(task, outputs, config):
+        if task.name == "i3":
+            os.kill(os.getpid(), signal.SIGKILL)
+        return real(task, outputs, config)
+
+    monkeypatch.setattr(batch, "run_one", dies_on_i3)
+    out = tmp_path / "out"
+    assert main(["batch", str(icons), "-o", str(out), "--jobs", jobs]) == 1
+    err = capsys.readouterr().err
+    assert "i3.svg: the worker process died" in err and "Traceback" not in err
+    summary = summary_of(out)
+    assert [item["input"].rsplit("/", 1)[-1] for item in summary["items"]] == [f"i{k}.svg" for k in range(7)]
+    assert summary["ok"] == 6 and summary["errors"] == 1
+    assert [item["status"] for item in summary["items"]][3] == "error"
+    assert sorted(p.name for p in out.glob("*.svg")) == [f"i{k}.svg" for k in range(7) if k != 3]

@@ -9,7 +9,9 @@ status, part count, seconds and fidelity (IoU of the rendered output's ink and t
 ink at the pipeline's resolution), so icons that need a look are easy to find.
 
 Exit code: 0 when every icon went through, 2 when some input was bad (the others are still
-written), 1 when some icon hit an internal error.
+written), 1 when some icon hit an internal error. With ``--jobs`` 2 or more, an icon whose
+worker process dies (a crash in a native library, the out-of-memory killer) is such an error,
+and the other icons go on.
 """
 
 from __future__ import annotations
@@ -245,14 +247,7 @@ def run_batch(
     results: list[dict] = []
     work = [(t, outputs, config) for t in tasks]
     if jobs > 1 and len(work) > 1:
-        with ProcessPoolExecutor(min(jobs, len(work))) as pool:
-            try:
-                for r in pool.map(_run_task, work, chunksize=1):
-                    results.append(r)
-                    _report(r, quiet, progress)
-            except BaseException:
-                pool.shutdown(wait=False, cancel_futures=True)
-                raise
+        results = _run_pooled(work, min(jobs, len(work)), lambda r: _report(r, quiet, progress))
     else:
         for w in work:
             r = _run_task(w)
@@ -274,6 +269,53 @@ def run_batch(
     if errors:
         return 1
     return 2 if bad else 0
+
+
+WORKER_DIED = (
+    "the worker process died while decomposing it (a crash in a native library, "
+    "or killed for lack of memory); the other icons went on"
+)
+
+
+def _run_pooled(work: list, jobs: int, report) -> list[dict]:
+    """Every task of ``work`` run in a pool of ``jobs`` processes: the results in the order of
+    ``work``, each passed to ``report`` as it comes.
+
+    A worker that dies (a segmentation fault in a native library, the kernel's out-of-memory
+    killer) breaks the whole pool: every unfinished task fails with ``BrokenProcessPool``.
+    The pool hands tasks out in order, so the icon that killed it is among the first
+    ``jobs + 1`` unfinished ones (those running, and the one queued). Each of those is run
+    again alone, in a process of its own, and the one that dies again is reported as an
+    internal error; the rest go to a fresh pool."""
+    from concurrent.futures.process import BrokenProcessPool
+
+    results: list[dict | None] = [None] * len(work)
+    todo = list(range(len(work)))
+    while todo:
+        broken: list[int] = []
+        with ProcessPoolExecutor(min(jobs, len(todo))) as pool:
+            futures = [(i, pool.submit(_run_task, work[i])) for i in todo]
+            try:
+                for i, future in futures:
+                    try:
+                        results[i] = future.result()
+                    except BrokenProcessPool:
+                        broken.append(i)
+                        continue
+                    report(results[i])
+            except BaseException:
+                pool.shutdown(wait=False, cancel_futures=True)
+                raise
+        suspects, todo = broken[: jobs + 1], broken[jobs + 1 :]
+        for i in suspects:
+            with ProcessPoolExecutor(1) as alone:
+                try:
+                    results[i] = alone.submit(_run_task, work[i]).result()
+                except BrokenProcessPool:
+                    task = work[i][0]
+                    results[i] = {"input": task.source, "output": f"{task.name}.svg", "status": "error", "message": WORKER_DIED}
+            report(results[i])
+    return [r for r in results if r is not None]
 
 
 def _report(result: dict, quiet: bool, progress) -> None:

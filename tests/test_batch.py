@@ -219,10 +219,10 @@ def test_a_worker_that_dies_costs_only_its_icon(tmp_path, monkeypatch, capsys, j
         (icons / f"i{k}.svg").write_bytes(CIRCLE_BEHIND_SQUARE if k % 2 else RING)
     real = batch.run_one
 
-    def dies_on_i3(task, outputs, config):
+    def dies_on_i3(task, outputs, config, timeout=None):
         if task.name == "i3":
             os.kill(os.getpid(), signal.SIGKILL)
-        return real(task, outputs, config)
+        return real(task, outputs, config, timeout)
 
     monkeypatch.setattr(batch, "run_one", dies_on_i3)
     out = tmp_path / "out"
@@ -234,3 +234,45 @@ def test_a_worker_that_dies_costs_only_its_icon(tmp_path, monkeypatch, capsys, j
     assert summary["ok"] == 6 and summary["errors"] == 1
     assert [item["status"] for item in summary["items"]][3] == "error"
     assert sorted(p.name for p in out.glob("*.svg")) == [f"i{k}.svg" for k in range(7) if k != 3]
+
+
+@pytest.mark.skipif(not hasattr(__import__("signal"), "setitimer"), reason="no SIGALRM (Windows)")
+@pytest.mark.parametrize("jobs", ["1", "2"])
+def test_an_icon_past_the_time_limit_is_stopped_and_the_others_go_on(tmp_path, monkeypatch, capsys, jobs):
+    import time
+
+    icons = tmp_path / "icons"
+    icons.mkdir()
+    for k in range(4):
+        (icons / f"i{k}.svg").write_bytes(RING)
+    (icons / "slow.svg").write_bytes(CIRCLE_BEHIND_SQUARE)
+    real = semlayer.pipeline.decompose
+
+    def slow_on_one(source, *, config):
+        if str(source).endswith("slow.svg"):
+            while True:  # Python steps, as the pipeline's own loops
+                time.sleep(0.01)
+        return real(source, config=config)
+
+    monkeypatch.setattr(semlayer.pipeline, "decompose", slow_on_one)
+    out = tmp_path / "out"
+    start = time.perf_counter()
+    assert main(["batch", str(icons), "-o", str(out), "--jobs", jobs, "--timeout", "1.5", "--json"]) == 2
+    assert time.perf_counter() - start < 30
+    err = capsys.readouterr().err
+    assert "slow.svg: stopped after 1.5 s (--timeout)" in err and "1 over the time limit" in err
+    summary = summary_of(out)
+    assert summary["ok"] == 4 and summary["timed_out"] == 1
+    assert not (out / "slow.svg").exists() and not (out / "slow.json").exists()
+    assert sorted(p.name for p in out.glob("*.svg")) == [f"i{k}.svg" for k in range(4)]
+    # The clock stops with each icon: no alarm is left to go off later.
+    import signal
+
+    assert signal.getitimer(signal.ITIMER_REAL) == (0.0, 0.0)
+
+
+@pytest.mark.parametrize("value", ["0", "-1", "abc", "inf"])
+def test_a_timeout_that_is_not_a_positive_number_is_a_usage_error(library, tmp_path, capsys, value):
+    assert main(["batch", str(library), "-o", str(tmp_path / "out"), "--timeout", value]) == 2
+    assert "argument --timeout" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()

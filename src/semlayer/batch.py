@@ -9,24 +9,26 @@ status, part count, seconds and fidelity (IoU of the rendered output's ink and t
 ink at the pipeline's resolution), so icons that need a look are easy to find.
 
 Exit code: 0 when every icon went through, 2 when some input was bad (the others are still
-written), 1 when some icon hit an internal error. With ``--jobs`` 2 or more, an icon whose
-worker process dies (a crash in a native library, the out-of-memory killer) is such an error,
-and the other icons go on.
+written) or ran past ``--timeout``, 1 when some icon hit an internal error. With ``--jobs`` 2
+or more, an icon whose worker process dies (a crash in a native library, the out-of-memory
+killer) is such an error, and the other icons go on.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import signal
 import statistics
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
 from semlayer.config import PipelineConfig
-from semlayer.errors import InputError, SemlayerError
+from semlayer.errors import InputError, SemlayerError, TimeLimitExceeded
 from semlayer.io import BITMAP_SUFFIXES, SUFFIXES  # noqa: F401  (BITMAP_SUFFIXES: re-exported)
 from semlayer.io.atomic import make_folder
 
@@ -127,25 +129,105 @@ def fidelity(icon) -> float:
     return ink_fidelity(icon.drawing, icon.layers)
 
 
-def run_one(task: Task, outputs: Outputs, config: PipelineConfig) -> dict:
+@contextmanager
+def time_limit(seconds: float | None):
+    """Raise :class:`TimeLimitExceeded` in this (main) thread once ``seconds`` have passed
+    (``SIGALRM``: it arrives between two Python steps, so a long call into a native library
+    is stopped once it returns; the order's HiGHS stops itself after 20 s)."""
+    if seconds is None:
+        yield
+        return
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        raise InputError("--timeout works in the main thread only (it uses SIGALRM)")
+
+    def expired(signum, frame):
+        raise TimeLimitExceeded(seconds)
+
+    previous = signal.signal(signal.SIGALRM, expired)
+    signal.setitimer(signal.ITIMER_REAL, seconds)
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)
+
+
+_WARM_SVG = (
+    b'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 64 64"><g fill="#fff" stroke="#000" stroke-width="2">'
+    b'<circle cx="24" cy="32" r="14"/><rect x="30" y="18" width="24" height="28"/></g></svg>'
+)
+_warmed = False
+
+
+def _warm_up(outputs: Outputs, config: PipelineConfig) -> None:
+    """Once per process, before the first icon's clock starts: every module the pipeline
+    imports on first use, loaded by decomposing a small SVG and a small PNG. A time limit
+    that went off inside an import would leave a half-made module behind (``NameError``
+    in every later icon: seen with scipy's lazy ``ndimage``), and the first icon's time
+    would include the imports."""
+    global _warmed
+    if _warmed:
+        return
+    _warmed = True
+    import importlib
+    import io
+
+    for name in ("scipy.ndimage", "scipy.optimize", "scipy.sparse.csgraph", "scipy.spatial", "skimage.measure",
+                 "skimage.morphology", "PIL.Image"):
+        importlib.import_module(name)
+    from PIL import Image, ImageDraw
+
+    from semlayer.pipeline import decompose
+
+    bitmap = Image.new("L", (64, 64), 255)
+    ImageDraw.Draw(bitmap).ellipse((8, 8, 44, 44), outline=0, width=3)
+    png = io.BytesIO()
+    bitmap.save(png, format="PNG")
+    for source in (_WARM_SVG, png.getvalue()):
+        try:
+            icon = decompose(source, config=config)
+            icon.to_svg()
+            if outputs.json:
+                icon.to_report()
+            if outputs.preview:
+                from semlayer.preview import preview_png
+
+                preview_png(icon)
+            fidelity(icon)
+        except Exception:  # noqa: BLE001 - a warm-up only; the icons report their own errors
+            pass
+
+
+def run_one(task: Task, outputs: Outputs, config: PipelineConfig, timeout: float | None = None) -> dict:
     """Decompose one icon and write its outputs (each atomically, all computed first).
-    Never raises for a bad icon: the result's ``status`` says what happened."""
+    Never raises for a bad icon: the result's ``status`` says what happened. ``timeout``:
+    seconds the icon may take before it is given up (``status`` "timed out"; the outputs
+    are written after the clock stops, so none is left half written)."""
     from semlayer.io.atomic import write_all_atomic
     from semlayer.pipeline import decompose
 
+    if timeout is not None:
+        _warm_up(outputs, config)
     result: dict = {"input": task.source, "output": f"{task.name}.svg"}
     start = time.perf_counter()
     try:
-        icon = decompose(task.source, config=config)
-        svg = icon.to_svg()
-        files = [svg]
-        if outputs.json:
-            files.append(json.dumps(icon.to_report(), indent=2) + "\n")
-        if outputs.preview:
-            from semlayer.preview import preview_png
+        try:
+            with time_limit(timeout):
+                icon = decompose(task.source, config=config)
+                svg = icon.to_svg()
+                files = [svg]
+                if outputs.json:
+                    files.append(json.dumps(icon.to_report(), indent=2) + "\n")
+                if outputs.preview:
+                    from semlayer.preview import preview_png
 
-            files.append(preview_png(icon))
-        score = fidelity(icon)
+                    files.append(preview_png(icon))
+                score = fidelity(icon)
+        except TimeLimitExceeded:
+            result.update(status="timed out", message=f"stopped after {timeout:g} s (--timeout)")
+            return result
         paths = output_paths(task, outputs)
         make_folder(paths[0].parent)
         write_all_atomic(list(zip(paths, files)))
@@ -170,7 +252,7 @@ def run_one(task: Task, outputs: Outputs, config: PipelineConfig) -> dict:
     return result
 
 
-def _run_task(args: tuple[Task, Outputs, PipelineConfig]) -> dict:
+def _run_task(args: tuple[Task, Outputs, PipelineConfig, float | None]) -> dict:
     return run_one(*args)
 
 
@@ -201,6 +283,7 @@ def summarize(results: list[dict], skipped: int, wall: float) -> dict:
         "ok": len(ok),
         "bad_input": sum(r["status"] == "bad input" for r in results),
         "errors": sum(r["status"] == "error" for r in results),
+        "timed_out": sum(r["status"] == "timed out" for r in results),
         "skipped_existing": skipped,
         "fidelity_mean": round(statistics.fmean(scores), 4) if scores else None,
         "fidelity_min": min(scores) if scores else None,
@@ -221,12 +304,15 @@ def run_batch(
     skip_existing: bool = False,
     quiet: bool = False,
     progress=None,
+    timeout: float | None = None,
 ) -> int:
     """Decompose every icon of ``inputs`` into ``outputs.folder``; returns the exit code."""
     from semlayer.io.atomic import write_atomic
 
     if jobs < 0:
         raise InputError("--jobs must be 0 (one per core) or more")
+    if timeout is not None and not hasattr(signal, "setitimer"):
+        raise InputError("--timeout needs SIGALRM, which this system (Windows) does not have")
     # An unknown backend, or an option its backend does not take, is reported once,
     # before any output is made.
     from semlayer.pipeline import check_backends
@@ -245,7 +331,7 @@ def run_batch(
         jobs = os.cpu_count() or 1
     start = time.perf_counter()
     results: list[dict] = []
-    work = [(t, outputs, config) for t in tasks]
+    work = [(t, outputs, config, timeout) for t in tasks]
     if jobs > 1 and len(work) > 1:
         results = _run_pooled(work, min(jobs, len(work)), lambda r: _report(r, quiet, progress))
     else:
@@ -257,9 +343,11 @@ def run_batch(
     write_atomic(Path(outputs.folder) / SUMMARY, json.dumps(summary, indent=2) + "\n")
     bad = sum(r["status"] == "bad input" for r in results)
     errors = sum(r["status"] == "error" for r in results)
+    late = sum(r["status"] == "timed out" for r in results)
     line = (
-        f"semlayer: {len(results) - bad - errors} of {len(results)} icons decomposed into {outputs.folder}"
+        f"semlayer: {len(results) - bad - errors - late} of {len(results)} icons decomposed into {outputs.folder}"
         + (f", {bad} bad input" if bad else "")
+        + (f", {late} over the time limit" if late else "")
         + (f", {errors} internal errors" if errors else "")
         + (f", {skipped} already done" if skipped else "")
         + (f"; {len(summary['low_fidelity'])} below {LOW_FIDELITY:.0%} fidelity" if summary["low_fidelity"] else "")
@@ -268,7 +356,7 @@ def run_batch(
     print(line, file=sys.stderr)
     if errors:
         return 1
-    return 2 if bad else 0
+    return 2 if bad or late else 0
 
 
 WORKER_DIED = (

@@ -48,7 +48,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Decompose every icon file (SVG, SVGZ, PNG, JPEG, GIF, BMP, WebP, TIFF, ICO, ICNS) named or found in the named folders into "
         "OUT_DIR (<name>.svg, folders keep their structure), with OUT_DIR/summary.json listing "
         "each icon's status, parts, seconds and fidelity. A bad icon is reported and skipped; "
-        "exit 2 if any was bad, 1 on an internal error.",
+        "exit 2 if any was bad or ran past --timeout, 1 on an internal error.",
     )
     b.add_argument("inputs", nargs="+", metavar="INPUT", help="icon files, or folders of them")
     b.add_argument("-o", "--output", required=True, metavar="OUT_DIR", help="folder to write into (created)")
@@ -57,6 +57,10 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("-r", "--recursive", action="store_true", help="look into subfolders of folder inputs")
     b.add_argument("-j", "--jobs", type=argtypes.jobs, default=1, metavar="N", help="processes (0: one per core; default 1)")
     b.add_argument("--skip-existing", action="store_true", help="leave out icons whose outputs exist (resume a run)")
+    b.add_argument(
+        "--timeout", type=argtypes.seconds, default=None, metavar="SECONDS",
+        help="stop an icon still running after this many seconds, report it and go on (not on Windows)",
+    )
     _add_config_args(b)
     sub.add_parser("backends", help="list the registered backends of every stage")
     for name, (_, help_text) in _EXTERNAL.items():
@@ -183,7 +187,7 @@ def _batch(args: argparse.Namespace) -> int:
     outputs = Outputs(folder=args.output, json=args.json, preview=args.preview)
     return run_batch(
         args.inputs, outputs, cfg, jobs=args.jobs, recursive=args.recursive,
-        skip_existing=args.skip_existing, quiet=args.quiet,
+        skip_existing=args.skip_existing, quiet=args.quiet, timeout=args.timeout,
     )
 
 

@@ -27,3 +27,8 @@ class MissingExtraError(SemlayerError, ImportError):
 
 class MissingWeightsError(SemlayerError, FileNotFoundError):
     """A learned backend was selected but its weights are not available locally."""
+
+
+class TimeLimitExceeded(BaseException):
+    """An icon ran past ``semlayer batch --timeout``. A :class:`BaseException`, as
+    ``KeyboardInterrupt`` is, so that no ``except Exception`` on the way swallows it."""

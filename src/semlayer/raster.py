@@ -66,8 +66,8 @@ def render_svg_rgb_resvg(data: bytes, width: int, height: int) -> np.ndarray:
             svg_string=text, width=int(width), height=int(height), background="#ffffff", skip_system_fonts=True
         )
     except BaseException as exc:  # a Rust panic arrives as pyo3's PanicException, a BaseException
-        if isinstance(exc, (KeyboardInterrupt, SystemExit)):
-            raise
+        if not isinstance(exc, Exception) and type(exc).__name__ != "PanicException":
+            raise  # KeyboardInterrupt, SystemExit, a batch's time limit
         from semlayer.errors import InputError
 
         raise InputError(f"SVG could not be rendered (resvg: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__})") from None

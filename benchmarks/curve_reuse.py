@@ -66,7 +66,7 @@ def _run(task: tuple) -> dict:
     except Exception as exc:  # a failure is reported, not hidden
         return {"case": case.name, "kind": kind, "error": f"{type(exc).__name__}: {exc}"}
     svg = icon.to_svg().encode()
-    out_dark = render_svg(svg, make_canvas(icon.canvas.view_box, SIZE)) >= 0.5
+    out_dark = render_svg(svg, make_canvas(icon.view_box, SIZE)) >= 0.5
     in_dark = _dark_png(case / "input.png")
     union = np.count_nonzero(out_dark | in_dark)
     fidelity = np.count_nonzero(out_dark & in_dark) / union if union else 1.0

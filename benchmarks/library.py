@@ -100,7 +100,7 @@ def _one(task: tuple) -> dict:
     seconds = time.perf_counter() - start
     # The output against the icon's own drawing at 512 px (a PNG's output is in its pixel
     # units: its canvas is fitted to the same square).
-    out = render_svg(icon.to_svg().encode(), make_canvas(icon.canvas.view_box, 512)) >= 0.5
+    out = render_svg(icon.to_svg().encode(), make_canvas(icon.view_box, 512)) >= 0.5
     frame = png_frame(view_box, png) if png else view_box
     want = svg_coverage(black, make_canvas(frame, 512))[0] >= 0.5  # coloured icons as the reader reads them
     if out.shape != want.shape:

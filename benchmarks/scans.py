@@ -76,9 +76,9 @@ def _run(source: bytes, want: np.ndarray, declared_px: float | None) -> dict:
         icon = decompose(source)
     except InputError as exc:
         return {"error": str(exc)[:200]}
-    out = render_svg(icon.to_svg().encode(), make_canvas(icon.canvas.view_box, 512)) >= 0.5
+    out = render_svg(icon.to_svg().encode(), make_canvas(icon.view_box, 512)) >= 0.5
     union = int((out | want).sum())
-    width = icon.stroke_width_user * 512.0 / max(icon.canvas.view_box[2], icon.canvas.view_box[3])
+    width = icon.stroke_width_user * 512.0 / max(icon.view_box[2], icon.view_box[3])
     return {
         "fidelity": int((out & want).sum()) / union if union else 1.0,
         "parts": len(icon.layers),

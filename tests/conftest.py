@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from semlayer.config import RasterConfig
 from semlayer.io.read import read_icon
 from semlayer.stages.rasterize import rasterize
 from semlayer.types import Drawing
@@ -21,7 +22,9 @@ def svg_string(*elements: str, view_box: str = "0 0 512 512", attrs: str = "") -
 
 
 def drawing_of(*elements: str, **kw) -> Drawing:
-    return rasterize(read_icon(svg_string(*elements, **kw)))
+    """The drawing of hand-built elements on the whole 512 px canvas (their truths, as
+    :func:`painted_mask` draws them, are in its pixels: no crop to the ink)."""
+    return rasterize(read_icon(svg_string(*elements, **kw)), config=RasterConfig(crop_below=0.0))
 
 
 def painted_mask(element: str, shape=(512, 512), stroke_width: float = 6.0) -> np.ndarray:
@@ -98,7 +101,7 @@ def bitmap_decomposed(svg: bytes, px: int = 256, view_box=(0.0, 0.0, 24.0, 24.0)
     from semlayer.stages.rasterize import make_canvas, render_svg
 
     icon = decompose(bitmap_of(svg, px, view_box))
-    drawn = render_svg(icon.to_svg().encode(), make_canvas(icon.canvas.view_box, 512)) >= 0.5
+    drawn = render_svg(icon.to_svg().encode(), make_canvas(icon.view_box, 512)) >= 0.5
     ink = render_svg(svg, make_canvas(view_box, 512)) >= 0.5
     return icon, drawn, ink
 

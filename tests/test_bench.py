@@ -164,7 +164,8 @@ def test_bench_runs_registered_fake_backends_through_the_pipeline(tmp_path, fake
     for run in results["runs"]:
         assert run["summary"]["failed"] == 0
         single = next(c for c in run["cases"] if c["case"].startswith("toy--single"))
-        assert single["seg_miou"] == 1.0 and single["full_miou"] == 1.0
+        # (to the pixel: the drawing's canvas is the box round its ink, not the case's grid)
+        assert single["seg_miou"] == pytest.approx(1.0, abs=1e-3) and single["full_miou"] == pytest.approx(1.0, abs=1e-3)
         assert single["fidelity"] > 0.98
         pair = next(c for c in run["cases"] if c["case"].startswith("toy--pair"))
         # One predicted part (the box around both squares) for two GT parts: the PQ has one

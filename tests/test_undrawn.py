@@ -165,16 +165,19 @@ def test_a_bitmap_pixel_sets_the_least_thickness_of_a_piece():
     from semlayer.io.read import read_icon
     from semlayer.stages.rasterize import rasterize
 
-    def png(size):
+    def png(size, lo=8, hi=7):
         img = np.full((size, size), 255, np.uint8)
-        img[size // 4 : size // 2, size // 4 : size // 2] = 0
+        img[size * lo // 8 : size * hi // 8, size * lo // 8 : size * hi // 8] = 0
         buf = io.BytesIO()
         Image.fromarray(img).save(buf, format="PNG")
         return buf.getvalue()
 
     assert rasterize(read_icon(SVG.encode())).source_pixel == 1.0
-    assert rasterize(read_icon(png(512))).source_pixel == 1.0
-    assert abs(rasterize(read_icon(png(24))).source_pixel - 512 / 24) < 1e-9
+    assert rasterize(read_icon(png(512, 1))).source_pixel == 1.0
+    assert abs(rasterize(read_icon(png(24, 1))).source_pixel - 512 / 24) < 1e-9
+    # A small square in the middle of a wide margin: the canvas is the box round its ink.
+    small = rasterize(read_icon(png(512, 3, 5)))
+    assert small.source_pixel == 1.0 / small.canvas.scale > 3.0
 
 
 def test_strokes_overshooting_a_corner_keep_their_ends():

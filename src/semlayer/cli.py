@@ -84,7 +84,7 @@ def _add_config_args(p: argparse.ArgumentParser) -> None:
         help="backend option, e.g. --option segment.weights=/models/seg (VALUE parsed as JSON if it can be)",
     )
     p.add_argument("--order", choices=("weighted", "paper"), help="ILP objective for the layer order")
-    p.add_argument("--stroke-width", type=float, metavar="PX", help="stroke width in pixels of the 512 px silhouette (default: measured)")
+    p.add_argument("--stroke-width", type=float, metavar="PX", help="stroke width in pixels at 512 px on the view box's long side (default: measured)")
     p.add_argument("--size", type=int, metavar="PX", help="silhouette size on the long side (default 512)")
     p.add_argument(
         "--background", choices=("auto", "light", "dark"),

@@ -19,7 +19,13 @@ class RasterConfig:
     """Bitmaps with more pixels than this are refused (a decompression-bomb guard)."""
     max_input_bytes: int = 64 * 1024 * 1024
     stroke_width: float | None = None
-    """Stroke width in pixels of the silhouette; ``None`` measures it on the input."""
+    """Stroke width in pixels of the silhouette drawn with ``size`` pixels on the view box's
+    long side (also where a small drawing is read round its ink); ``None`` measures it on
+    the input."""
+    crop_below: float = 0.6
+    """A drawing whose ink spans at most this share of the view box's long side gets its
+    ``size`` pixels on the long side of the box around its ink instead
+    (:func:`semlayer.stages.rasterize.content_box`); 0 keeps the whole view box."""
     background: Literal["auto", "light", "dark"] = "auto"
     """A bitmap's paper: ``"auto"`` (light, unless the image is opaque and dark along its
     border, see :func:`semlayer.io.read.bitmap_coverage`), ``"light"`` (dark ink: never

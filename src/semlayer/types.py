@@ -100,8 +100,7 @@ class Drawing:
         image = self.source.image
         if self.source.kind != "raster" or image is None or image.ndim < 2 or min(image.shape[:2]) == 0:
             return 1.0
-        h, w = image.shape[:2]
-        return max(1.0, self.canvas.width / w, self.canvas.height / h)
+        return max(1.0, 1.0 / self.canvas.scale)  # a bitmap's user units are its pixels
 
 
 @dataclass(frozen=True)
@@ -197,6 +196,12 @@ class LayeredIcon:
     held: tuple[tuple[int, int], ...] = ()
     """The user's pins (``OrderConfig.above``) that the order kept: ``(upper, lower)``
     part ids."""
+
+    @property
+    def view_box(self) -> tuple[float, float, float, float]:
+        """The input's view box, which the output keeps (:attr:`canvas` is the silhouette's
+        grid: the view box, or the box round a small drawing's ink)."""
+        return self.drawing.source.view_box
 
     def to_svg(self) -> str:
         from semlayer.io.svg_write import layered_svg

@@ -254,3 +254,105 @@ def test_a_stroke_width_in_em_is_a_browsers_16_px_font_size():
     units = rasterize(read_icon(doc.format('stroke-width="2"').encode()))
     assert abs(np.count_nonzero(em.ink) - np.count_nonzero(units.ink)) < 0.02 * np.count_nonzero(units.ink)
     assert abs(em.stroke_width - units.stroke_width) < 0.5
+
+
+CIRCLE_AND_SQUARE = ('<circle cx="200" cy="256" r="110"/>', '<rect x="250" y="130" width="200" height="250"/>')
+
+
+def _parts_in(svg_text: str, view_box: str) -> np.ndarray:
+    """Each part's painted region with the output's viewBox set to ``view_box``, 512 px."""
+    import re
+
+    from semlayer.data.contract import amodal_masks, read_layered_svg
+
+    return amodal_masks(read_layered_svg(re.sub(r'viewBox="[^"]+"', f'viewBox="{view_box}"', svg_text, count=1)), 512)
+
+
+def test_a_small_drawing_in_a_wide_margin_is_read_on_a_canvas_round_its_ink():
+    from dataclasses import replace
+
+    from semlayer import PipelineConfig, decompose
+    from tests.conftest import iou
+
+    wide = svg_string(*CIRCLE_AND_SQUARE, view_box="-512 -512 1536 1536")
+    drawing = rasterize(read_icon(wide))
+    x, y, w, h = drawing.canvas.view_box
+    assert -512 < x and x + w < 1024 and -512 < y and y + h < 1024  # within the view box
+    rows, cols = np.nonzero(drawing.ink)
+    assert cols.max() - cols.min() > 440  # the ink's long side gets most of the 512 px
+    assert drawing.stroke_width == pytest.approx(6.0 * 512 / w, abs=0.1)
+    # Drawn in the input's user units, into the input's viewBox, as the icon alone would be.
+    plain = decompose(svg_string(*CIRCLE_AND_SQUARE))
+    out = decompose(wide)
+    assert 'viewBox="-512 -512 1536 1536"' in out.to_svg()
+    want, got = _parts_in(plain.to_svg(), "0 0 512 512"), _parts_in(out.to_svg(), "0 0 512 512")
+    assert len(got) == len(want) == 2
+    assert min(iou(a, b) for a, b in zip(want, got)) > 0.97
+    config = PipelineConfig()
+    whole = decompose(wide, config=replace(config, raster=replace(config.raster, crop_below=0.0)))
+    assert whole.drawing.canvas.view_box == (-512.0, -512.0, 1536.0, 1536.0)
+    # A given stroke width keeps its meaning: pixels at 512 on the view box's long side.
+    given = rasterize(read_icon(wide), config=replace(config.raster, stroke_width=2.0))
+    assert given.stroke_width == pytest.approx(2.0 * 1536 / 512 * 512 / w)
+
+
+def test_a_small_icon_in_a_big_bitmap_is_read_round_its_ink():
+    import io
+
+    from PIL import Image
+
+    from semlayer import decompose
+
+    icon = rasterize(read_icon(svg_string(*CIRCLE_AND_SQUARE)), config=None)
+    grey = (255 - 255 * icon.coverage).astype(np.uint8)
+    page = np.full((1200, 900), 255, np.uint8)
+    page[300:812, 200:712] = grey  # the 512 px drawing in a 900 x 1200 screenshot
+    buf = io.BytesIO()
+    Image.fromarray(page).save(buf, format="PNG")
+    drawing = rasterize(read_icon(buf.getvalue()))
+    x, y, w, h = drawing.canvas.view_box
+    assert (x, y) >= (200.0, 300.0) and (x + w, y + h) <= (712.0, 812.0)
+    assert x == int(x) and w == int(w)  # whole pixels of the bitmap
+    assert drawing.source_pixel == pytest.approx(1.0 / drawing.canvas.scale)
+    out = decompose(buf.getvalue())
+    assert 'viewBox="0 0 900 1200"' in out.to_svg() and len(out.layers) == 2
+
+
+def test_a_shrunk_screenshot_of_an_icon_comes_out_closer_to_the_icon_read_round_its_ink():
+    """The camera example at a quarter of a 512 px picture (128 px): read on the whole
+    picture it lost a part; read round its ink, every part is there."""
+    import io
+    from dataclasses import replace
+    from pathlib import Path
+
+    from PIL import Image
+
+    from semlayer import PipelineConfig, decompose
+    from tests.conftest import iou
+
+    source = (Path(__file__).resolve().parents[2] / "examples" / "camera.svg").read_bytes()
+    plain = decompose(source)
+    assert 'viewBox="0 0 512 512"' in plain.to_svg()
+    want = _parts_in(plain.to_svg(), "0 0 512 512")
+    grey = (255 - 255 * rasterize(read_icon(source)).coverage).astype(np.uint8)
+    page = np.full((2048, 2048), 255, np.uint8)
+    page[512:1024, 512:1024] = grey
+    buf = io.BytesIO()
+    Image.fromarray(page).resize((512, 512), Image.Resampling.LANCZOS).save(buf, format="PNG")
+    config = PipelineConfig()
+    scores = []
+    for crop_below in (0.0, config.raster.crop_below):
+        out = decompose(buf.getvalue(), config=replace(config, raster=replace(config.raster, crop_below=crop_below)))
+        got = _parts_in(out.to_svg(), "128 128 128 128")
+        scores.append((len(got), min(max(iou(a, b) for b in got) for a in want)))
+    assert scores[1][0] == len(want) and scores[1][1] > 0.9, scores
+    assert scores[1][1] > scores[0][1] + 0.1, scores
+
+
+def test_a_drawing_that_fills_its_view_box_keeps_the_whole_of_it():
+    drawing = rasterize(read_icon(svg_string('<rect x="40" y="60" width="430" height="300"/>')))
+    assert drawing.canvas.view_box == (0.0, 0.0, 512.0, 512.0)
+    # A small drawing at the view box's edge: the box round it stops at the edge.
+    corner = rasterize(read_icon(svg_string('<rect x="-20" y="-20" width="120" height="100"/>')))
+    assert corner.canvas.view_box[:2] == (0.0, 0.0) and corner.canvas.view_box[2] < 200
+    assert corner.ink[0].any() and corner.ink[:, 0].any()  # cut by the view box, as before

@@ -291,7 +291,7 @@ class ReuseVectorizer:
             return self._cache[1]
         canvas = drawing.canvas
         try:
-            chains = read_curves(drawing.source.svg_bytes, canvas.view_box)
+            chains = read_curves(drawing.source.svg_bytes, drawing.source.view_box)
         except ValueError:
             return None
         px = chains_to_pixels(chains, canvas.scale, canvas.offset)

@@ -78,7 +78,7 @@ def _lines(segs: np.ndarray) -> np.ndarray:
 
 
 def layered_svg(icon: LayeredIcon, *, decimals: int | None = None) -> str:
-    x, y, w, h = icon.canvas.view_box
+    x, y, w, h = icon.view_box
     if decimals is None:
         decimals = coordinate_decimals(icon.canvas.scale)
     sw = _fmt(icon.stroke_width_user, max(decimals, 2))

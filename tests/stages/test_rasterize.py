@@ -311,9 +311,12 @@ def test_a_small_icon_in_a_big_bitmap_is_read_round_its_ink():
     Image.fromarray(page).save(buf, format="PNG")
     drawing = rasterize(read_icon(buf.getvalue()))
     x, y, w, h = drawing.canvas.view_box
-    assert (x, y) >= (200.0, 300.0) and (x + w, y + h) <= (712.0, 812.0)
+    assert x >= 0 and y >= 0 and x + w <= 900 and y + h <= 1200 and max(w, h) < 600
     assert x == int(x) and w == int(w)  # whole pixels of the bitmap
-    assert drawing.source_pixel == pytest.approx(1.0 / drawing.canvas.scale)
+    # A box near 512 px is made 512 px: the bitmap read pixel for pixel, not resampled.
+    assert drawing.canvas.scale == 1.0 and drawing.source_pixel == 1.0
+    own = rasterize(read_icon(svg_string(*CIRCLE_AND_SQUARE)))
+    assert drawing.ink.sum() == own.ink.sum()
     out = decompose(buf.getvalue())
     assert 'viewBox="0 0 900 1200"' in out.to_svg() and len(out.layers) == 2
 

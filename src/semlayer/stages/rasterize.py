@@ -382,8 +382,15 @@ CROP_MARGIN = 1.0 / 32.0
 (16 px of 512, as the benchmark's cases have), within the view box."""
 
 
+SNAP_UP = 1.5
+SNAP_DOWN = 1.1
+"""A bitmap's box round its ink that the canvas would enlarge by at most ``SNAP_UP`` or
+shrink by at most ``SNAP_DOWN`` is made the canvas's size in the bitmap's own pixels
+instead, its margin grown or narrowed (see :func:`content_box`)."""
+
+
 def content_box(
-    ink: np.ndarray, canvas: Canvas, *, pixels: bool, below: float
+    ink: np.ndarray, canvas: Canvas, *, pixels: bool, below: float, size: int | None = None
 ) -> tuple[float, float, float, float] | None:
     """The box in user units to draw again on when the ink spans at most ``below`` of the
     canvas's long side (:attr:`semlayer.config.RasterConfig.crop_below`: an icon in the
@@ -408,6 +415,26 @@ def content_box(
     if pixels:
         x0, y0 = math.floor(x0), math.floor(y0)
         x1, y1 = math.ceil(x1), math.ceil(y1)
+        # A box near the canvas's size is made that size in input pixels, where the bitmap
+        # has them and the ink fits: read pixel for pixel, not resampled (resampling 526
+        # pixels to 512 cost the dev cases' PNGs up to 7 points of fidelity).
+        if size is not None and size / SNAP_UP <= max(x1 - x0, y1 - y0) <= size * SNAP_DOWN:
+            ink_lo = canvas.to_user(np.array([[cols[0], rows[0]]], dtype=float))[0]
+            ink_hi = canvas.to_user(np.array([[cols[-1] + 1, rows[-1] + 1]], dtype=float))[0]
+            box = [[x0, x1], [y0, y1]]
+            frame = [(vx, vw), (vy, vh)]
+            long_axis = 0 if x1 - x0 >= y1 - y0 else 1
+            for axis in (0, 1):
+                side = box[axis][1] - box[axis][0]
+                start, length = frame[axis]
+                if not (side > size or (axis == long_axis and side < size)):
+                    continue
+                if length < size or ink_hi[axis] - ink_lo[axis] + 2 > size:
+                    continue
+                centre = (ink_lo[axis] + ink_hi[axis]) / 2.0
+                first = int(min(max(start, round(centre - size / 2.0)), start + length - size))
+                box[axis] = [first, first + size]
+            (x0, x1), (y0, y1) = box
     if x1 <= x0 or y1 <= y0:
         return None
     return (float(x0), float(y0), float(x1 - x0), float(y1 - y0))
@@ -435,7 +462,7 @@ def rasterize(source: SourceIcon, *, config: RasterConfig | None = None) -> Draw
     warnings = list(source.warnings)
     coverage, level = _draw(source, canvas)
     whole_scale = canvas.scale
-    box = content_box(coverage >= 0.5, canvas, pixels=source.kind != "svg", below=config.crop_below)
+    box = content_box(coverage >= 0.5, canvas, pixels=source.kind != "svg", below=config.crop_below, size=config.size)
     if box is not None:
         canvas = make_canvas(box, config.size)
         coverage, level = _draw(source, canvas)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -246,3 +247,29 @@ def test_bench_runs_where_skia_cannot_load(tmp_path):
     runs = json.loads((tmp_path / "out" / "results.json").read_text())["runs"]
     assert all(c["ok"] for c in runs[0]["cases"]) and len(runs[0]["cases"]) == 2
     assert min(c["seg_miou"] for c in runs[0]["cases"]) > 0.9
+
+
+@pytest.mark.skipif(not hasattr(os, "fork"), reason="the fake crash reaches the workers by fork")
+def test_a_worker_that_dies_fails_its_case_and_the_bench_goes_on(tmp_path, monkeypatch):
+    """multiprocessing's Pool waited for ever for a case whose worker died."""
+    import signal
+
+    cases = tmp_path / "cases"
+    _write_cases(cases)
+    import semlayer.pipeline
+
+    real = semlayer.pipeline.decompose
+
+    def dies_on_pair(source, *, config):
+        if Path(source).parent.name.startswith("toy--pair"):
+            os.kill(os.getpid(), signal.SIGKILL)
+        return real(source, config=config)
+
+    monkeypatch.setattr(semlayer.pipeline, "decompose", dies_on_pair)
+    out = tmp_path / "out"
+    assert bench.main([str(cases), "--out", str(out), "--jobs", "2", "-q", "--gallery", "0"]) == 0
+    (run,) = json.loads((out / "results.json").read_text())["runs"]
+    by_case = {c["case"].split("--")[1]: c for c in run["cases"]}
+    assert not by_case["pair"]["ok"] and by_case["pair"]["error"] == bench.WORKER_DIED
+    assert by_case["pair"]["seg_miou"] == 0.0
+    assert by_case["single"]["ok"] and by_case["single"]["seg_miou"] > 0.9

@@ -22,7 +22,6 @@ import signal
 import statistics
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
@@ -366,44 +365,15 @@ WORKER_DIED = (
 
 
 def _run_pooled(work: list, jobs: int, report) -> list[dict]:
-    """Every task of ``work`` run in a pool of ``jobs`` processes: the results in the order of
-    ``work``, each passed to ``report`` as it comes.
+    """Every task of ``work`` in ``jobs`` processes, a worker's death costing only its icon
+    (:func:`semlayer.parallel.run_isolated`)."""
+    from semlayer.parallel import run_isolated
 
-    A worker that dies (a segmentation fault in a native library, the kernel's out-of-memory
-    killer) breaks the whole pool: every unfinished task fails with ``BrokenProcessPool``.
-    The pool hands tasks out in order, so the icon that killed it is among the first
-    ``jobs + 1`` unfinished ones (those running, and the one queued). Each of those is run
-    again alone, in a process of its own, and the one that dies again is reported as an
-    internal error; the rest go to a fresh pool."""
-    from concurrent.futures.process import BrokenProcessPool
+    def died(args) -> dict:
+        task = args[0]
+        return {"input": task.source, "output": f"{task.name}.svg", "status": "error", "message": WORKER_DIED}
 
-    results: list[dict | None] = [None] * len(work)
-    todo = list(range(len(work)))
-    while todo:
-        broken: list[int] = []
-        with ProcessPoolExecutor(min(jobs, len(todo))) as pool:
-            futures = [(i, pool.submit(_run_task, work[i])) for i in todo]
-            try:
-                for i, future in futures:
-                    try:
-                        results[i] = future.result()
-                    except BrokenProcessPool:
-                        broken.append(i)
-                        continue
-                    report(results[i])
-            except BaseException:
-                pool.shutdown(wait=False, cancel_futures=True)
-                raise
-        suspects, todo = broken[: jobs + 1], broken[jobs + 1 :]
-        for i in suspects:
-            with ProcessPoolExecutor(1) as alone:
-                try:
-                    results[i] = alone.submit(_run_task, work[i]).result()
-                except BrokenProcessPool:
-                    task = work[i][0]
-                    results[i] = {"input": task.source, "output": f"{task.name}.svg", "status": "error", "message": WORKER_DIED}
-            report(results[i])
-    return [r for r in results if r is not None]
+    return run_isolated(_run_task, work, jobs, died=died, report=report)
 
 
 def _report(result: dict, quiet: bool, progress) -> None:

@@ -178,6 +178,26 @@ def _run_case(task: tuple[int, Run, str, str, bool]) -> dict:
     return row
 
 
+WORKER_DIED = "the worker process died on this case (a crash in a native library, or killed for lack of memory)"
+
+
+def _run_cases(tasks: list) -> list[dict]:
+    return [_run_case(t) for t in tasks]
+
+
+def _died_cases(tasks: list) -> list[dict]:
+    """The rows of runs whose worker process died: failures, scored as empty."""
+    rows = []
+    for index, _, folder, _, _ in tasks:
+        meta, _, _ = _case_truth(folder)
+        row: dict = {"case": Path(folder).name, "set": meta.get("set", ""), "stroke_width": meta.get("stroke_width")}
+        row.update(ok=False, error=WORKER_DIED, seconds=0.0, timings={})
+        row.update(_failure_scores(folder))
+        row["_index"] = index
+        rows.append(row)
+    return rows
+
+
 BOOTSTRAP_RESAMPLES = 2000
 BOOTSTRAP_SEED = 0
 
@@ -480,13 +500,13 @@ def run_bench(
             if bar:
                 bar.update(1)
     else:
-        from semlayer.parallel import pool_context
+        from semlayer.parallel import run_isolated
 
-        with pool_context().Pool(jobs) as pool:
-            for r in pool.imap(_run_case, tasks, chunksize=len(runs)):
-                rows.append(r)
-                if bar:
-                    bar.update(1)
+        # A case's runs in one worker, one after the other (its ground truth is read once).
+        step = max(1, len(runs))
+        chunks = [tasks[k : k + step] for k in range(0, len(tasks), step)]
+        done = run_isolated(_run_cases, chunks, jobs, died=_died_cases, report=(lambda r: bar.update(len(r))) if bar else None)
+        rows = [r for chunk in done for r in chunk]
     if bar:
         bar.close()
     wall = time.perf_counter() - start

@@ -231,3 +231,38 @@ def test_fetch_names_a_set_npm_does_not_have(tmp_path, capsys):
     offline.chmod(offline.stat().st_mode | stat.S_IEXEC)
     with pytest.raises(RuntimeError, match=r"failed: npm error code ENOTFOUND \| npm error network$"):
         fetch_sets(["twemoji"], tmp_path / "cache", npm=str(offline))
+
+
+@pytest.mark.skipif(not hasattr(__import__("os"), "fork"), reason="the fake crash reaches the workers by fork")
+def test_an_icon_whose_worker_dies_is_rejected_and_the_set_is_read(tmp_path, monkeypatch):
+    """multiprocessing's Pool waited for ever for an icon whose worker died."""
+    import os
+    import signal
+
+    import semlayer.data.catalog as catalog
+
+    _icons_json(tmp_path / "icons")
+    real = catalog.normalize_icon
+
+    def dies_on_icon7(icon, *, config):
+        if icon.name == "icon7":
+            os.kill(os.getpid(), signal.SIGKILL)
+        return real(icon, config=config)
+
+    monkeypatch.setattr(catalog, "normalize_icon", dies_on_icon7)
+    monkeypatch.setattr(catalog, "run_parallel", _at_least_16(catalog.run_parallel))
+    results = catalog.normalize_source(tmp_path / "icons", cache_dir=None, jobs=2)
+    by_name = {r.name: r for r in results}
+    assert len(by_name) == 12
+    assert isinstance(by_name["icon7"], catalog.Rejected) and by_name["icon7"].reason == catalog.WORKER_DIED
+    assert sum(isinstance(r, catalog.Rejected) for r in results) == 1
+
+
+def _at_least_16(run_parallel):
+    """``run_parallel`` with its items repeated to 16 or more (fewer run in this process)."""
+
+    def run(fn, items, **kw):
+        k = -(-16 // max(1, len(items)))
+        return run_parallel(fn, list(items) * k, **kw)[: len(items)]
+
+    return run

@@ -101,6 +101,13 @@ def _from_record(set_name: str, rec: dict, info: SetInfo) -> ReferenceIcon | Rej
     )
 
 
+WORKER_DIED = "the worker process died normalising it (a crash in a native library, or killed for lack of memory)"
+
+
+def _died_normalising(args: tuple[IconSVG, FilterConfig]) -> Rejected:
+    return Rejected(set=args[0].set, name=args[0].name, reason=WORKER_DIED)
+
+
 def _normalize_one(args: tuple[IconSVG, FilterConfig]) -> ReferenceIcon | Rejected:
     icon, config = args
     return normalize_icon(icon, config=config)
@@ -150,7 +157,7 @@ def normalize_source(
                 out.extend(_from_record(set_name, json.loads(line), info) for line in fh if line.strip())
             continue
         results = run_parallel(_normalize_one, [(ic, config) for ic in icons], jobs=jobs,
-                                progress=progress, desc=f"normalise {set_name}")
+                                progress=progress, desc=f"normalise {set_name}", died=_died_normalising)
         if cache is not None:
             from semlayer.io.atomic import write_atomic
 
@@ -160,8 +167,14 @@ def normalize_source(
     return out
 
 
-def run_parallel(fn, items: list, *, jobs: int | None, progress: bool, desc: str) -> list:
-    """``[fn(item) for item in items]`` on ``jobs`` processes (in order), with a tqdm bar."""
+def _worker_died(item):
+    raise RuntimeError("a worker process died (a crash in a native library, or killed for lack of memory)")
+
+
+def run_parallel(fn, items: list, *, jobs: int | None, progress: bool, desc: str, died=None) -> list:
+    """``[fn(item) for item in items]`` on ``jobs`` processes (in order), with a tqdm bar.
+    An item whose worker process dies gets ``died(item)`` (default: raise ``RuntimeError``)
+    instead (:func:`semlayer.parallel.run_isolated`), and the others go on."""
     jobs = jobs or os.cpu_count() or 1
     bar = None
     if progress:
@@ -175,13 +188,9 @@ def run_parallel(fn, items: list, *, jobs: int | None, progress: bool, desc: str
             if bar:
                 bar.update(1)
     else:
-        from semlayer.parallel import pool_context
+        from semlayer.parallel import run_isolated
 
-        with pool_context().Pool(jobs) as pool:
-            for r in pool.imap(fn, items, chunksize=8):
-                results.append(r)
-                if bar:
-                    bar.update(1)
+        results = run_isolated(fn, items, jobs, died=died or _worker_died, report=(lambda r: bar.update(1)) if bar else None)
     if bar:
         bar.close()
     return results

@@ -88,8 +88,9 @@ def build_segmentation(
     chosen = list(entries)[:limit] if limit else list(entries)
     start = time.perf_counter()
     tasks = [(e, float(stroke_widths[i % len(stroke_widths)]), size, padding, str(out)) for i, e in enumerate(chosen)]
-    ids = run_parallel(_build_one, tasks, jobs=jobs, progress=progress, desc="segmentation")
-    rows = [{"source": f"source/{rid}.png", "target": f"target/{rid}.png", "caption": caption} for rid in ids]
+    # An icon whose worker process dies is left out (the rest of the set is built).
+    ids = run_parallel(_build_one, tasks, jobs=jobs, progress=progress, desc="segmentation", died=lambda task: None)
+    rows = [{"source": f"source/{rid}.png", "target": f"target/{rid}.png", "caption": caption} for rid in ids if rid is not None]
     write_atomic(out / "index.jsonl", "".join(json.dumps(r) + "\n" for r in rows))
     summary = {
         "version": SEGMENTATION_VERSION,

@@ -13,7 +13,7 @@ def pool_context():
     return mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
 
 
-def run_isolated(fn, items: list, jobs: int, *, died, report=None) -> list:
+def run_isolated(fn, items: list, jobs: int, *, died, report=None, initializer=None, initargs=()) -> list:
     """``fn(item)`` for every item in a pool of ``jobs`` processes: the results in the order
     of ``items``, each passed to ``report`` as it comes.
 
@@ -22,8 +22,8 @@ def run_isolated(fn, items: list, jobs: int, *, died, report=None) -> list:
     (``multiprocessing.Pool`` would wait for the lost one for ever). The pool hands items
     out in order, so the item that killed it is among the first ``jobs + 1`` unfinished ones
     (those running, and the one queued). Each of those is run again alone, in a process of
-    its own; for the one that dies again ``died(item)`` stands in as its result. The rest go
-    to a fresh pool."""
+    its own; for the one that dies again ``died(item)`` stands in as its result (or raises).
+    The rest go to a fresh pool. ``initializer(*initargs)`` runs first in every worker."""
     from concurrent.futures import ProcessPoolExecutor
     from concurrent.futures.process import BrokenProcessPool
 
@@ -33,7 +33,7 @@ def run_isolated(fn, items: list, jobs: int, *, died, report=None) -> list:
     todo = list(range(len(items)))
     while todo:
         broken: list[int] = []
-        with ProcessPoolExecutor(min(jobs, len(todo)), mp_context=context) as pool:
+        with ProcessPoolExecutor(min(jobs, len(todo)), mp_context=context, initializer=initializer, initargs=initargs) as pool:
             futures = [(i, pool.submit(fn, items[i])) for i in todo]
             try:
                 for i, future in futures:
@@ -50,7 +50,7 @@ def run_isolated(fn, items: list, jobs: int, *, died, report=None) -> list:
                 raise
         suspects, todo = broken[: jobs + 1], broken[jobs + 1 :]
         for i in suspects:
-            with ProcessPoolExecutor(1, mp_context=context) as alone:
+            with ProcessPoolExecutor(1, mp_context=context, initializer=initializer, initargs=initargs) as alone:
                 try:
                     results[i] = alone.submit(fn, items[i]).result()
                 except BrokenProcessPool:

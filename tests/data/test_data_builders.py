@@ -266,3 +266,30 @@ def _at_least_16(run_parallel):
         return run_parallel(fn, list(items) * k, **kw)[: len(items)]
 
     return run
+
+
+@pytest.mark.skipif(not hasattr(__import__("os"), "fork"), reason="the fake crash reaches the workers by fork")
+def test_a_completion_shard_whose_worker_dies_is_an_error_and_a_rerun_resumes(tmp_path, monkeypatch):
+    import os
+    import signal
+
+    import semlayer.data.completion as completion
+
+    real = completion.make_sample
+
+    def dies_in_shard_1(rng, *, want_fragments):
+        if sys._getframe(1).f_locals.get("index") == 1:
+            os.kill(os.getpid(), signal.SIGKILL)
+        return real(rng, want_fragments=want_fragments)
+
+    config = CompletionConfig(size=64, stroke_width=(2.0, 3.0), min_visible_px=40, min_fragment_px=8,
+                              shard_size=4, max_attempts=200)
+    monkeypatch.setattr(completion, "make_sample", dies_in_shard_1)
+    with pytest.raises(RuntimeError, match="shard 1 died .* run the same command again to resume"):
+        build_completion(ENTRIES, tmp_path, count=12, seed=7, config=config, jobs=2, progress=False)
+    monkeypatch.setattr(completion, "make_sample", real)
+    summary = build_completion(ENTRIES, tmp_path, count=12, seed=7, config=config, jobs=2, progress=False)
+    assert summary["complete"] and summary["rows"] == 12
+    # shard 1, and any shard the broken pool had not finished, built now; the rest reused
+    assert summary["shards_built"] >= 1 and summary["shards_reused"] >= 1
+    assert summary["shards_built"] + summary["shards_reused"] == 3

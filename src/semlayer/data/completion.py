@@ -353,12 +353,14 @@ def build_completion(
             if bar:
                 bar.update(st["rows"])
     else:
-        from semlayer.parallel import pool_context
+        from semlayer.parallel import run_isolated
 
-        with pool_context().Pool(jobs, initializer=_init_worker, initargs=(pool,)) as workers:
-            for st in workers.imap_unordered(build_shard, tasks):
-                if bar:
-                    bar.update(st["rows"])
+        def died(task):  # its shard is left unbuilt: a rerun resumes there
+            raise RuntimeError(f"the worker process building shard {task[2]} died (a crash in a native library, "
+                               "or killed for lack of memory); run the same command again to resume")
+
+        run_isolated(build_shard, tasks, jobs, died=died, report=(lambda st: bar.update(st["rows"])) if bar else None,
+                     initializer=_init_worker, initargs=(pool,))
     if bar:
         bar.close()
     wall = time.perf_counter() - start

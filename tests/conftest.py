@@ -11,6 +11,38 @@ from semlayer.stages.rasterize import rasterize
 from semlayer.types import Drawing
 
 
+def skia_or_skip():
+    """skia-python, for the tests that compare with it or draw their fixtures with its API:
+    where it cannot load (no system OpenGL, ``python:3.11-slim``) they are skipped, and the
+    rest of the suite runs on the fallback renderers (``semlayer.raster``)."""
+    try:
+        import skia
+    except ImportError as exc:
+        pytest.skip(f"skia cannot load here ({exc})", allow_module_level=True)
+    return skia
+
+
+def skia_draws() -> bool:
+    """Whether the pipeline draws with skia here (it loads, and ``SEMLAYER_RENDERER`` does
+    not ask for the fallback)."""
+    from semlayer import raster
+
+    try:
+        return raster.skia_or_none() is not None
+    except ImportError:
+        return False
+
+
+skia_drawn = pytest.mark.skipif(
+    not skia_draws(),
+    reason="the fixture's answer is read off skia's drawing of it; resvg's anti-aliased edges "
+    "tip it (docs/measurements.md, 'Without skia')",
+)
+"""For the few hand-built fixtures whose outcome sits on an edge that the renderer decides
+(for one, the circle half behind a square: its T-junction votes are 1.47 against 0.94 drawn by skia,
+2.0 against 1.74 drawn by resvg, and the tie-break then puts the circle on top)."""
+
+
 def svg_string(*elements: str, view_box: str = "0 0 512 512", attrs: str = "") -> bytes:
     """An SVG document with the given elements (line-art defaults: white fill, black stroke)."""
     body = "\n".join(elements)

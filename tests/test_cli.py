@@ -9,7 +9,7 @@ import pytest
 
 from semlayer.cli import main
 from semlayer.stages.rasterize import make_canvas, render_svg
-from tests.conftest import full_disk_for, iou, svg_string
+from tests.conftest import full_disk_for, iou, skia_draws, skia_drawn, svg_string
 
 ICON = svg_string(
     '<circle cx="200" cy="256" r="110"/>',
@@ -62,7 +62,7 @@ def test_output_to_stdout(icon_file, capsys):
 
 
 def test_png_input_gives_the_same_layers(icon_file, tmp_path):
-    import skia
+    from PIL import Image
 
     png = tmp_path / "icon.png"
     from semlayer.io.read import read_icon
@@ -70,7 +70,7 @@ def test_png_input_gives_the_same_layers(icon_file, tmp_path):
 
     cov = rasterize(read_icon(icon_file)).coverage
     gray = np.clip(255 - cov * 255, 0, 255).astype(np.uint8)
-    skia.Image.fromarray(np.dstack([gray, gray, gray, np.full_like(gray, 255)])).save(str(png), skia.kPNG)
+    Image.fromarray(gray).save(png)
     out_svg, out_png = tmp_path / "a.svg", tmp_path / "b.svg"
     assert main(["decompose", str(icon_file), "-o", str(out_svg), "-q"]) == 0
     assert main(["decompose", str(png), "-o", str(out_png), "-q"]) == 0
@@ -107,7 +107,8 @@ def test_svgz_input_gives_the_same_output_and_is_left_as_it_was(icon_file, tmp_p
         (svg_string(*(f'<circle cx="{20 + 36 * (k % 13)}" cy="{20 + 36 * (k // 13)}" r="8"/>' for k in range(150))),
          "visible parts found; at most 128"),
         (b'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 24 24"><path fill="none" stroke="#000" stroke-width="2" '
-         b'stroke-linecap="round" d="M12 17v4"/><style>path{stroke-width:1e9}</style></svg>', "ink covers the whole"),
+         b'stroke-linecap="round" d="M12 17v4"/><style>path{stroke-width:1e9}</style></svg>',
+         "ink covers the whole" if skia_draws() else "beyond its reach"),  # resvg is not asked to draw it
     ],
 )
 def test_bad_input_exits_2_with_one_line_and_no_output(tmp_path, capsys, content, message):
@@ -243,6 +244,7 @@ BALL_AND_BAND = svg_string(
 )
 
 
+@skia_drawn
 def test_above_holds_parts_in_the_users_order(tmp_path, capsys):
     from pathlib import Path
 
@@ -290,6 +292,7 @@ def test_bad_above_exits_2_without_output(tmp_path, capsys, pins, message):
     assert not out.exists()
 
 
+@skia_drawn
 def test_a_pin_between_fragments_that_merge_is_left_out_with_a_warning():
     from dataclasses import replace
 

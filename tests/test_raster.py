@@ -9,6 +9,7 @@ import pytest
 
 from semlayer import raster
 from semlayer.errors import InputError
+from tests.conftest import skia_or_skip
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -19,7 +20,7 @@ def fallback(monkeypatch):
 
 
 def _skia_fill(rings, size, evenodd):
-    import skia
+    skia = skia_or_skip()
 
     h, w = size
     surface = skia.Surface(w, h)
@@ -73,6 +74,8 @@ def test_filled_polygons_agree_with_skias_aliased_fill():
 def test_a_stroked_curve_covers_what_skias_stroke_covers(fallback, monkeypatch):
     from semlayer.backends.vectorize import stroked_mask
 
+    skia_or_skip()
+
     rng = np.random.default_rng(4)
     box = (slice(0, 64), slice(0, 64))
     inter = union = 0
@@ -97,6 +100,8 @@ def test_a_stroked_curve_covers_what_skias_stroke_covers(fallback, monkeypatch):
 def test_resvg_draws_a_drawing_as_skia_does(monkeypatch):
     from semlayer.io.read import read_icon
     from semlayer.stages.rasterize import rasterize
+
+    skia_or_skip()
 
     for name in ("camera.svg", "ball-and-band.svg"):
         source = read_icon(ROOT / "examples" / name)
@@ -159,3 +164,61 @@ def test_the_cli_decomposes_and_previews_where_skia_cannot_load(tmp_path):
         areas = {lay.part.id: lay.part.amodal_area for lay in with_skia.layers}
         for p in parts:
             assert abs(p["complete_area"] - areas[p["id"]]) <= 0.03 * areas[p["id"]]
+
+
+FAR_LINE = (
+    '<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 24 24"><path fill="none" stroke="#000" stroke-width="2" '
+    '{extra}d="M{v} {v}L-{v} -{v}M4 4h16v16H4z"/></svg>'
+)
+
+
+def test_resvg_draws_geometry_within_its_reach_as_it_draws_it_near():
+    near = raster.render_svg_rgb_resvg(FAR_LINE.format(v=100, extra="").encode(), 128, 128)
+    within = FAR_LINE.format(v="9e4", extra="").encode()  # 1.9e6 px out at 512 px
+    assert raster.resvg_reach(within.decode(), 512, 512) <= raster.RESVG_REACH
+    assert np.array_equal(raster.render_svg_rgb_resvg(within, 128, 128) < 128, near < 128)
+    # transforms carry geometry out: a scaled group is measured after its transform
+    scaled = '<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 24 24"><g transform="scale(1e6)"><path d="M0 0h1v1z"/></g></svg>'
+    assert raster.resvg_reach(scaled, 512, 512) > 1e7
+    assert raster.resvg_reach('<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 24 24"><g transform="translate(2 2)">'
+                              '<path d="M0 0h1v1z"/></g></svg>', 512, 512) < 1e3
+
+
+@pytest.mark.parametrize(
+    "document",
+    [
+        FAR_LINE.format(v="1e8", extra='paint-order="stroke" '),  # resvg's panic used to abort the process (134)
+        FAR_LINE.format(v="1e9", extra=""),
+        '<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 24 24"><g fill="none" stroke="#000" paint-order="stroke">'
+        '<path transform="scale(1e8)" stroke-width="2e-8" d="M-1 -1L1 1"/><path stroke-width="2" d="M4 4h16v16H4z"/></g></svg>',
+    ],
+)
+def test_geometry_beyond_resvgs_reach_goes_to_skia_or_is_refused_in_one_line(tmp_path, document):
+    source = tmp_path / "far.svg"
+    source.write_text(document)
+    env = {k: v for k, v in __import__("os").environ.items() if k not in ("RUST_BACKTRACE", "SEMLAYER_RENDERER")}
+    for renderer in ("fallback", "auto"):
+        out = tmp_path / f"{renderer}.svg"
+        run = subprocess.run(
+            [sys.executable, "-m", "semlayer.cli", "decompose", str(source), "-o", str(out), "-q"],
+            capture_output=True, text=True, timeout=120, env={**env, "SEMLAYER_RENDERER": renderer, "RUST_BACKTRACE": "1"},
+        )
+        if renderer == "fallback" or raster.skia_or_none() is None:
+            assert run.returncode == 2, run.stderr
+            assert run.stderr.count("\n") == 1 and "beyond its reach" in run.stderr and "panicked" not in run.stderr
+            assert not out.exists()
+        else:  # skia draws it (leaving out paint-order)
+            assert run.returncode == 0, run.stderr
+            assert out.read_text().count("data-part") >= 1
+
+
+def test_what_a_panic_prints_is_dropped_and_other_output_passed_on(capfd):
+    import os
+
+    with pytest.raises(RuntimeError):
+        with raster._panic_output_dropped():
+            os.write(2, b"thread panicked at alpha_runs.rs\n")
+            raise RuntimeError("panic")
+    with raster._panic_output_dropped():
+        os.write(2, b"a warning\n")
+    assert capfd.readouterr().err == "a warning\n"

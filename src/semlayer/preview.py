@@ -34,7 +34,7 @@ def preview_png(icon: LayeredIcon) -> bytes:
     skia = raster.skia_or_none()
     svg, images, words, (width, height) = _sheet_svg(icon, embed_images=skia is None)
     if skia is None:  # no system OpenGL (see semlayer.raster)
-        return _with_words(raster.render_svg_rgb_resvg(svg.encode(), width, height), words)
+        return _with_words(raster.render_svg_rgb_resvg(svg.encode(), width, height, check_reach=False), words)
     surface = skia.Surface(width, height)
     canvas = surface.getCanvas()
     canvas.clear(skia.ColorWHITE)

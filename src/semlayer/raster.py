@@ -16,13 +16,16 @@ default pipeline then draws with what needs no system library:
 so); ``skia`` fails where skia cannot load instead of falling back. resvg also draws, where
 skia loads, the input documents that use what skia's SVG DOM leaves out
 (``stages.rasterize._beyond_skias_svg_dom``). The dataset builders and the benchmark's
-reading of ground truth still need skia.
+reading of ground truth draw with resvg too where skia cannot load. resvg is not asked to
+draw geometry far off the canvas (:data:`RESVG_REACH`), where its rasterizer errs or aborts.
 """
 
 from __future__ import annotations
 
+import contextlib
 import io
 import os
+import re
 
 import numpy as np
 
@@ -50,26 +53,85 @@ def skia_or_none():
     return _skia
 
 
-def render_svg_rgb_resvg(data: bytes, width: int, height: int) -> np.ndarray:
-    """An SVG document drawn on white at ``width`` x ``height`` px by resvg: uint8 (H, W, 3).
-    The document's own width, height and viewBox place it, as skia's SVG DOM does."""
+RESVG_REACH = 2e6
+"""Pixels from the canvas's origin beyond which resvg is not asked to draw. Its rasterizer
+(tiny-skia) loses precision far out: a two-unit line from (-v, -v) to (v, v) across a
+24-unit view box at 512 px is drawn right at v = 1e5 (2.1e6 px), 396 pixels wrong at 2e5
+(4.3e6 px), 1,984 at 1e6; where a path or a stroke reaches about 2e9 px it panics, and at
+some sizes the panic's clean-up panics again and aborts the whole process (exit 134, no
+Python error). Documents beyond this reach go to skia where it loads, else are refused."""
+
+_NUMBER = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?")
+_VIEW_BOX = re.compile(r"<(?:\w+:)?svg\b[^>]*?\bviewBox\s*=\s*[\"']([^\"']*)[\"']", re.S)
+_STROKE_WIDTH = re.compile(r"stroke-width\s*[:=]\s*[\"']?\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)")
+
+
+def resvg_reach(text: str, width: int, height: int) -> float:
+    """How far from the canvas's origin, in pixels, the document may draw (a bound, not the
+    drawing's box): every number in it (coordinates, lengths, stroke widths) times the view
+    box's scale; where transforms could carry geometry further or that bound passes
+    :data:`RESVG_REACH`, the shapes' boxes with their strokes after transforms
+    (svgelements), and the stroke widths the document declares."""
+    values = [abs(float(v)) for v in _NUMBER.findall(text)]
+    biggest = max(values, default=0.0)
+    scale = float(max(width, height))
+    match = _VIEW_BOX.search(text)
+    if match:
+        box = [abs(float(v)) for v in _NUMBER.findall(match.group(1))[2:4]]
+        if len(box) == 2 and min(box) > 0:
+            scale = max(width, height) / min(box)
+    bound = biggest * scale
+    if bound <= RESVG_REACH and "transform" not in text:
+        return bound
+    import svgelements as se
+
+    try:
+        doc = se.SVG.parse(io.BytesIO(text.encode("utf-8")), reify=True)
+        # svgelements places the document at its own size; resvg scales that to the canvas
+        own = min(float(doc.width or 0.0), float(doc.height or 0.0))
+        factor = max(width, height) / own if own > 0 else scale
+        reach = 0.0
+        for elem in doc.elements():
+            if isinstance(elem, se.Shape) and not isinstance(elem, se.SVGText):
+                box = elem.bbox(with_stroke=True)
+                if box is not None:
+                    reach = max(reach, *(abs(float(v)) * factor for v in box))
+    except Exception:  # svgelements raises assorted errors on odd input: keep the plain bound
+        return bound
+    widths = [abs(float(v)) for v in _STROKE_WIDTH.findall(text)]
+    return max(reach, max(widths, default=0.0) * scale)
+
+
+def render_svg_rgb_resvg(data: bytes, width: int, height: int, *, check_reach: bool = True) -> np.ndarray:
+    """An SVG document drawn by resvg on a white ``(height, width)`` canvas, uint8 RGB.
+    The document's own width, height and viewBox place it, as skia's SVG DOM does. One it
+    cannot draw (a panic, or geometry beyond :data:`RESVG_REACH`) is an
+    :class:`~semlayer.errors.InputError`; what a panic prints on the standard error is
+    dropped (the error says it in one line). ``check_reach=False`` skips the check, for
+    documents drawn from the pipeline's own paths (traced on the canvas: the preview sheet)."""
     from PIL import Image
 
     import resvg_py
+
+    from semlayer.errors import InputError
 
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError:
         text = data.decode("latin-1")
-    try:
-        png = resvg_py.svg_to_bytes(
-            svg_string=text, width=int(width), height=int(height), background="#ffffff", skip_system_fonts=True
+    reach = resvg_reach(text, width, height) if check_reach else 0.0
+    if not reach <= RESVG_REACH:
+        raise InputError(
+            f"SVG could not be rendered (resvg: it draws {reach:.3g} px from the canvas, beyond its reach of {RESVG_REACH:.0e})"
         )
+    try:
+        with _panic_output_dropped():
+            png = resvg_py.svg_to_bytes(
+                svg_string=text, width=int(width), height=int(height), background="#ffffff", skip_system_fonts=True
+            )
     except BaseException as exc:  # a Rust panic arrives as pyo3's PanicException, a BaseException
         if not isinstance(exc, Exception) and type(exc).__name__ != "PanicException":
             raise  # KeyboardInterrupt, SystemExit, a batch's time limit
-        from semlayer.errors import InputError
-
         raise InputError(f"SVG could not be rendered (resvg: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__})") from None
     image = Image.open(io.BytesIO(bytes(png))).convert("RGB")
     if image.size != (width, height):  # resvg keeps the document's aspect ratio
@@ -77,6 +139,36 @@ def render_svg_rgb_resvg(data: bytes, width: int, height: int) -> np.ndarray:
         canvas.paste(image, (0, 0))
         image = canvas
     return np.asarray(image)
+
+
+@contextlib.contextmanager
+def _panic_output_dropped():
+    """Run the block with the process's standard error (file descriptor 2, where Rust's
+    panic hook writes) going to a temporary file: what was written there is passed on when
+    the block ends normally and dropped when it raises (a panic's message and backtrace)."""
+    import sys
+    import tempfile
+
+    try:
+        sys.stderr.flush()
+        saved = os.dup(2)
+    except (OSError, ValueError, AttributeError):  # no standard error to redirect
+        yield
+        return
+    with tempfile.TemporaryFile() as held:
+        os.dup2(held.fileno(), 2)
+        try:
+            yield
+        except BaseException:
+            os.dup2(saved, 2)
+            os.close(saved)
+            raise
+        os.dup2(saved, 2)
+        os.close(saved)
+        held.seek(0)
+        written = held.read()
+        if written:
+            os.write(2, written)
 
 
 def fill_rings_numpy(rings: list[np.ndarray], origin: tuple[int, int], size: tuple[int, int], evenodd: bool) -> np.ndarray:

@@ -155,4 +155,11 @@ def test_the_far_subpath_decomposes_without_running_out_of_memory():
         b'stroke-width="2"><path d="M1e9 1e9L-1e9 -1e9m8 10.5l6.5-6.5M8 6a2 2 0 0 1 2-2h8a2 2 0 0 1 2 2v8a2 2 0 0 1-2 '
         b'2h-8a2 2 0 0 1-2-2z"/></g></svg>'
     )
-    assert len(decompose(svg).layers) >= 1
+    from semlayer.errors import InputError
+    from tests.conftest import skia_draws
+
+    if skia_draws():
+        assert len(decompose(svg).layers) >= 1
+    else:  # resvg cannot draw a line 4e10 px long, and is not asked to
+        with pytest.raises(InputError, match="beyond its reach"):
+            decompose(svg)

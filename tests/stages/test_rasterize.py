@@ -61,7 +61,10 @@ def test_ink_over_the_whole_canvas_is_refused():
         b'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 24 24"><path fill="none" stroke="#000" '
         b'stroke-width="2" stroke-linecap="round" d="M12 17v4"/><style>path{stroke-width:1e9}</style></svg>'
     )
-    with pytest.raises(InputError, match="covers the whole"):
+    from tests.conftest import skia_draws
+
+    # resvg, where skia cannot load, is not asked to draw it at all (semlayer.raster.RESVG_REACH)
+    with pytest.raises(InputError, match="covers the whole" if skia_draws() else "beyond its reach"):
         rasterize(read_icon(svg))
 
 

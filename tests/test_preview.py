@@ -6,6 +6,7 @@ import numpy as np
 from PIL import Image
 
 from semlayer.preview import _label_spot, preview_png
+from tests.conftest import skia_or_skip
 
 
 def test_a_label_sits_in_the_middle_of_a_band_and_in_a_ring():
@@ -50,7 +51,7 @@ def _example_icon():
 def test_the_sheet_needs_no_system_font(monkeypatch):
     # skia's typefaces come from the system's font manager, which a slim container lacks
     # (skia then fails to make one at all): the sheet must not ask it for any.
-    import skia
+    skia = skia_or_skip()
 
     def no_fonts(*args, **kwargs):
         raise RuntimeError("no font manager here")

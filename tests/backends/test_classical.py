@@ -7,7 +7,7 @@ from semlayer.backends.classical.complete import ClassicalCompleter, _mean_width
 from semlayer.backends.classical.segment import ClassicalSegmenter
 from semlayer.stages.merge import merge_fragments
 from semlayer.stages.order import order_layers
-from tests.conftest import drawing_of, iou, painted_mask
+from tests.conftest import drawing_of, iou, painted_mask, skia_drawn
 
 
 def run(drawing):
@@ -350,6 +350,7 @@ def _solid_marker() -> bytes:
     ).encode()
 
 
+@skia_drawn
 def test_a_glyph_whose_ink_has_no_common_stroke_width_is_not_line_art():
     """A solid marker with a star cut out: under 10 % of its cross-sections are as wide as
     the measured "stroke" (line art: over 40 %), so it does not look like line art although
@@ -732,6 +733,7 @@ BALL = '<circle cx="256" cy="256" r="160"/>'
 BAND = '<path d="M216 99.1 L296 99.1 L296 412.9 L216 412.9 Z" fill="none"/>'
 
 
+@skia_drawn
 def test_a_users_order_decides_what_is_hidden_and_completed():
     from semlayer.pipeline import decompose
     from semlayer.config import PipelineConfig

@@ -16,6 +16,7 @@ from semlayer.geometry.svg_curves import read_curves
 from semlayer.pipeline import decompose
 from semlayer.stages.rasterize import make_canvas, render_svg
 from semlayer.types import AmodalPart
+from tests.conftest import skia_drawn
 
 STROKE = 6.0
 CIRCLE = (200.0, 256.0, 110.0)
@@ -128,6 +129,7 @@ def flat_icon():
     return svg, decompose(svg, config=REUSE)
 
 
+@skia_drawn
 def test_flattened_input_reuses_the_stroke_sides(flat_icon):
     svg, icon = flat_icon
     assert len(icon.layers) == 2
@@ -398,6 +400,7 @@ def test_parts_without_outline_fall_back_and_options_are_checked(flat_icon):
         ReuseVectorizer(node_cap_perimeter=math.nan)
 
 
+@skia_drawn
 def test_stubs_on_an_outline_are_drawn_by_the_part_they_stick_out_of():
     # A gear (lucide style): four teeth one stroke width long on a circle. Too short for
     # open strokes, segmentation gives them to the circle's part; its path draws them too.
@@ -409,6 +412,7 @@ def test_stubs_on_an_outline_are_drawn_by_the_part_they_stick_out_of():
     assert lucide_fidelity(icon, svg) > 0.98  # 0.80 with the teeth left out, 0.93 drawn from skeletons
 
 
+@skia_drawn
 def test_diagonal_stubs_are_drawn_from_the_input_stroke_lines():
     # Teeth at 30 degree steps, as in lucide's cog: each tooth is the input's own stroked
     # line, reused (walked forth and back), not a centre line read off the bitmap.

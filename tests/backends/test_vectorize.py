@@ -11,9 +11,12 @@ import math
 
 import numpy as np
 import pytest
-import skia
 
-from semlayer import registry
+from tests.conftest import skia_or_skip
+
+skia = skia_or_skip()
+
+from semlayer import registry  # noqa: E402
 from semlayer.backends.vectorize import (
     CAP_REFIT_TOLERANCES,
     FitVectorizer,

@@ -87,19 +87,14 @@ def test_round_caps_and_pointed_tips_keep_their_ends():
 
 
 def _stroked(segments, width: float, size: int = 200) -> np.ndarray:
-    import skia
+    from semlayer.stages.rasterize import make_canvas, render_svg
 
-    path = skia.Path()
-    for a, b in segments:
-        path.moveTo(*a)
-        path.lineTo(*b)
-    surface = skia.Surface(size, size)
-    canvas = surface.getCanvas()
-    canvas.clear(skia.ColorWHITE)
-    paint = skia.Paint(Color=skia.ColorBLACK, Style=skia.Paint.kStroke_Style, StrokeWidth=width,
-                       StrokeCap=skia.Paint.kRound_Cap, AntiAlias=True)
-    canvas.drawPath(path, paint)
-    return surface.makeImageSnapshot().toarray()[..., 0] < 128
+    d = "".join(f"M{a[0]} {a[1]}L{b[0]} {b[1]}" for a, b in segments)
+    svg = (
+        f'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 {size} {size}"><path fill="none" stroke="#000" '
+        f'stroke-width="{width}" stroke-linecap="round" d="{d}"/></svg>'
+    ).encode()
+    return render_svg(svg, make_canvas((0, 0, size, size), size)) >= 0.5
 
 
 def _junctions(graph):

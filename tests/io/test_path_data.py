@@ -48,6 +48,9 @@ SQUARE_THEN_JUNK = "M43 43L469 43L469 469L43 469Z M60 60L80 80 80"  # the last l
 
 def test_a_path_with_an_error_is_drawn_up_to_it_by_either_renderer(monkeypatch):
     from semlayer import decompose
+    from tests.conftest import skia_or_skip
+
+    skia_or_skip()
     from semlayer.io.read import read_icon
     from semlayer.stages.rasterize import rasterize
 

@@ -1,8 +1,9 @@
 """The ``fit`` and ``potrace`` vectorizers on masks rendered from exact shapes.
 
-Ground truth is drawn with skia: a shape's *shape* mask is its fill, its *painted* mask its
-fill plus a round stroke of the drawing's width, both at half coverage. Vector output is
-drawn back the same way (even-odd fill plus round stroke) to compare with the painted mask.
+Ground truth is drawn with skia (with resvg where skia cannot load): a shape's *shape* mask
+is its fill, its *painted* mask its fill plus a round stroke of the drawing's width, both at
+half coverage. Vector output is drawn back the same way (even-odd fill plus round stroke) to
+compare with the painted mask.
 """
 
 from __future__ import annotations
@@ -12,11 +13,7 @@ import math
 import numpy as np
 import pytest
 
-from tests.conftest import skia_or_skip
-
-skia = skia_or_skip()
-
-from semlayer import registry  # noqa: E402
+from semlayer import raster, registry
 from semlayer.backends.vectorize import (
     CAP_REFIT_TOLERANCES,
     FitVectorizer,
@@ -28,6 +25,7 @@ from semlayer.backends.vectorize import (
 )
 from semlayer.geometry import bezier as bz
 from semlayer.types import AmodalPart, Canvas, Drawing, SourceIcon, VectorPath
+from tests.conftest import skia_drawn
 
 SIZE = 200
 STROKE = 6.0
@@ -46,12 +44,81 @@ def make_drawing(size: int = SIZE, stroke: float = STROKE, scale: float = 1.0, o
     )
 
 
-def _draw(path: skia.Path, *, fill: bool, stroke: float | None, size: int = SIZE) -> np.ndarray:
+EVENODD = "evenodd"
+
+
+class Path:
+    """The little of ``skia.Path`` these tests build shapes with: a ``skia.Path`` where skia
+    loads, else SVG path data that resvg draws."""
+
+    def __init__(self) -> None:
+        self.ops: list[tuple[str, tuple[float, ...]]] = []
+        self.fill_rule = "nonzero"
+
+    def setFillType(self, rule: str) -> None:
+        self.fill_rule = rule
+
+    def moveTo(self, x: float, y: float) -> None:
+        self.ops.append(("moveTo", (float(x), float(y))))
+
+    def lineTo(self, x: float, y: float) -> None:
+        self.ops.append(("lineTo", (float(x), float(y))))
+
+    def cubicTo(self, x1: float, y1: float, x2: float, y2: float, x3: float, y3: float) -> None:
+        self.ops.append(("cubicTo", tuple(map(float, (x1, y1, x2, y2, x3, y3)))))
+
+    def close(self) -> None:
+        self.ops.append(("close", ()))
+
+    def addCircle(self, cx: float, cy: float, r: float) -> None:
+        self.ops.append(("addCircle", (float(cx), float(cy), float(r))))
+
+    def addRoundRect(self, x0: float, y0: float, x1: float, y1: float, radius: float) -> None:
+        self.ops.append(("addRoundRect", tuple(map(float, (x0, y0, x1, y1, radius)))))
+
+    def to_skia(self, skia):
+        p = skia.Path()
+        for op, a in self.ops:
+            if op == "addRoundRect":
+                p.addRRect(skia.RRect.MakeRectXY(skia.Rect.MakeLTRB(*a[:4]), a[4], a[4]))
+            else:
+                getattr(p, op)(*a)
+        p.setFillType(skia.PathFillType.kEvenOdd if self.fill_rule == EVENODD else skia.PathFillType.kWinding)
+        return p
+
+    def to_svg_data(self) -> str:
+        d = []
+        for op, a in self.ops:
+            if op == "addCircle":  # clockwise, as skia's
+                cx, cy, r = a
+                d.append(f"M{cx + r!r} {cy!r}A{r!r} {r!r} 0 1 1 {cx - r!r} {cy!r}A{r!r} {r!r} 0 1 1 {cx + r!r} {cy!r}Z")
+            elif op == "addRoundRect":
+                x0, y0, x1, y1, r = a
+                r = min(r, (x1 - x0) / 2, (y1 - y0) / 2)
+                d.append(
+                    f"M{x0 + r!r} {y0!r}H{x1 - r!r}A{r!r} {r!r} 0 0 1 {x1!r} {y0 + r!r}V{y1 - r!r}"
+                    f"A{r!r} {r!r} 0 0 1 {x1 - r!r} {y1!r}H{x0 + r!r}A{r!r} {r!r} 0 0 1 {x0!r} {y1 - r!r}"
+                    f"V{y0 + r!r}A{r!r} {r!r} 0 0 1 {x0 + r!r} {y0!r}Z"
+                )
+            else:
+                d.append({"moveTo": "M", "lineTo": "L", "cubicTo": "C", "close": "Z"}[op] + " ".join(map(repr, a)))
+        return "".join(d)
+
+
+def _draw(path: Path, *, fill: bool, stroke: float | None, size: int = SIZE) -> np.ndarray:
+    skia = raster.skia_or_none()
+    if skia is None:  # no system OpenGL: resvg draws the path
+        paint = f'fill="#000" fill-rule="{path.fill_rule}"' if fill else 'fill="none"'
+        if stroke:
+            paint += f' stroke="#000" stroke-width="{stroke!r}" stroke-linecap="round" stroke-linejoin="round"'
+        svg = f'<svg xmlns="http://www.w3.org/2000/svg" width="{size}" height="{size}"><path {paint} d="{path.to_svg_data()}"/></svg>'
+        return raster.render_svg_rgb_resvg(svg.encode(), size, size)[..., 0] < 128
+    sk = path.to_skia(skia)
     surface = skia.Surface(size, size)
     canvas = surface.getCanvas()
     canvas.clear(skia.ColorWHITE)
     if fill:
-        canvas.drawPath(path, skia.Paint(Color=skia.ColorBLACK, Style=skia.Paint.kFill_Style, AntiAlias=True))
+        canvas.drawPath(sk, skia.Paint(Color=skia.ColorBLACK, Style=skia.Paint.kFill_Style, AntiAlias=True))
     if stroke:
         paint = skia.Paint(
             Color=skia.ColorBLACK,
@@ -61,11 +128,11 @@ def _draw(path: skia.Path, *, fill: bool, stroke: float | None, size: int = SIZE
             StrokeJoin=skia.Paint.kRound_Join,
             AntiAlias=True,
         )
-        canvas.drawPath(path, paint)
+        canvas.drawPath(sk, paint)
     return surface.makeImageSnapshot().toarray()[..., 0] < 128
 
 
-def masks(path: skia.Path, stroke: float = STROKE, *, open_stroke: bool = False) -> tuple[np.ndarray, np.ndarray]:
+def masks(path: Path, stroke: float = STROKE, *, open_stroke: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """``(shape, painted)`` of a path in pixel units."""
     shape = np.zeros((SIZE, SIZE), bool) if open_stroke else _draw(path, fill=True, stroke=None)
     painted = _draw(path, fill=not open_stroke, stroke=stroke)
@@ -73,8 +140,8 @@ def masks(path: skia.Path, stroke: float = STROKE, *, open_stroke: bool = False)
 
 
 def render(vp: VectorPath, drawing: Drawing) -> np.ndarray:
-    sk = skia.Path()
-    sk.setFillType(skia.PathFillType.kEvenOdd)
+    sk = Path()
+    sk.setFillType(EVENODD)
     for sub in vp.subpaths:
         pix = drawing.canvas.to_pixels(sub.reshape(-1, 2)).reshape(sub.shape)
         sk.moveTo(*pix[0, 0])
@@ -91,20 +158,20 @@ def iou(a: np.ndarray, b: np.ndarray) -> float:
     return float((a & b).sum() / max(1, (a | b).sum()))
 
 
-def circle(cx: float, cy: float, r: float) -> skia.Path:
-    p = skia.Path()
+def circle(cx: float, cy: float, r: float) -> Path:
+    p = Path()
     p.addCircle(cx, cy, r)
     return p
 
 
-def rect(x0: float, y0: float, x1: float, y1: float, radius: float = 0.0) -> skia.Path:
-    p = skia.Path()
-    p.addRRect(skia.RRect.MakeRectXY(skia.Rect.MakeLTRB(x0, y0, x1, y1), radius, radius))
+def rect(x0: float, y0: float, x1: float, y1: float, radius: float = 0.0) -> Path:
+    p = Path()
+    p.addRoundRect(x0, y0, x1, y1, radius)
     return p
 
 
-def polygon(points) -> skia.Path:
-    p = skia.Path()
+def polygon(points) -> Path:
+    p = Path()
     p.moveTo(*points[0])
     for q in points[1:]:
         p.lineTo(*q)
@@ -112,7 +179,7 @@ def polygon(points) -> skia.Path:
     return p
 
 
-def star(cx: float, cy: float, r_out: float, r_in: float, n: int = 5) -> skia.Path:
+def star(cx: float, cy: float, r_out: float, r_in: float, n: int = 5) -> Path:
     t = -np.pi / 2 + np.arange(2 * n) * np.pi / n
     r = np.where(np.arange(2 * n) % 2 == 0, r_out, r_in)
     return polygon([(float(cx + a * math.cos(b)), float(cy + a * math.sin(b))) for a, b in zip(r, t)])
@@ -142,6 +209,7 @@ def _radial_deviation(vp: VectorPath, d: Drawing, cx: float, cy: float, r: float
 
 # -- closed parts -------------------------------------------------------------------------
 @pytest.mark.parametrize("given_shape", [True, False], ids=["shape", "amodal"])
+@skia_drawn
 def test_disk_outline_follows_the_circle_and_restrokes_the_painted_disk(given_shape):
     cx, cy, r = 100.3, 99.6, 60.2
     shape, painted = masks(circle(cx, cy, r))
@@ -194,7 +262,7 @@ def test_rotated_rectangle_and_star_have_straight_sides():
 def test_ring_gives_an_outer_subpath_and_a_hole():
     ring = circle(100.2, 99.7, 70)
     ring.addCircle(100.2, 99.7, 40)
-    ring.setFillType(skia.PathFillType.kEvenOdd)
+    ring.setFillType(EVENODD)
     shape, painted = masks(ring)
     d = make_drawing()
     vp = FitVectorizer().vectorize(d, part(painted))
@@ -212,7 +280,7 @@ def test_ring_gives_an_outer_subpath_and_a_hole():
 
 def short_bar() -> np.ndarray:
     """The painted region of a stroke from (40, 90) to (160, 110): a bar one stroke wide."""
-    line = skia.Path()
+    line = Path()
     line.moveTo(40, 90)
     line.lineTo(160, 110)
     return masks(line, open_stroke=True)[1]
@@ -236,10 +304,10 @@ def test_thin_part_is_its_filled_ink_outline():
 def test_solid_blob_with_a_hole_keeps_the_hole():
     # All ink, many stroke widths thick (a solid glyph's ring): a stroked centre line
     # could not paint it; its outline and its hole, filled, do.
-    blob = skia.Path()
+    blob = Path()
     blob.addCircle(100, 100, 70)
     blob.addCircle(100, 100, 25)
-    blob.setFillType(skia.PathFillType.kEvenOdd)
+    blob.setFillType(EVENODD)
     painted = _draw(blob, fill=True, stroke=None)
     d = make_drawing()
     vp = FitVectorizer().vectorize(d, part(painted, kind="thin"))
@@ -263,7 +331,7 @@ def test_ink_rings_are_centre_lines_that_enclose_nothing():
 
 # -- open strokes ---------------------------------------------------------------------------
 def test_open_stroke_gives_an_open_centre_line():
-    stroke = skia.Path()
+    stroke = Path()
     stroke.moveTo(30, 40)
     stroke.lineTo(150, 50)
     stroke.lineTo(160, 170)
@@ -283,7 +351,7 @@ def test_a_thick_stroke_cut_on_a_slant_keeps_its_centre_line_straight():
     # A bar 23 px wide cut flat at the top and bottom, across it on a slant (a digit 9's
     # tail): the skeleton's ends run off to the cut's acute corners, and drawn with round
     # caps those hooks curl over the paper (IoU 0.84, then drawn by its filled outline).
-    bar = skia.Path()
+    bar = Path()
     bar.moveTo(120, 20)
     bar.lineTo(146, 20)
     bar.lineTo(66, 180)
@@ -305,7 +373,7 @@ def test_a_thick_stroke_cut_on_a_slant_keeps_its_centre_line_straight():
 def test_an_arrow_drawn_as_ink_keeps_its_tip(width):
     # Three round-capped strokes ending together at the tip (icon sets that ship strokes
     # expanded to filled outlines, and bitmaps): the centre lines run out to the tip.
-    arrow = skia.Path()
+    arrow = Path()
     for a, b in (((30, 100), (160, 100)), ((110, 50), (160, 100)), ((110, 150), (160, 100))):
         arrow.moveTo(*a)
         arrow.lineTo(*b)
@@ -483,7 +551,7 @@ def test_potrace_backend_traces_the_shape():
     np.testing.assert_allclose(pts.max(axis=0), [10 + 0.5 * 160, 0.5 * 150], atol=0.01)
     assert iou(render(vp, d), painted) > 0.98
     # Open strokes have nothing to trace: the fit backend's centre line stands in.
-    line = skia.Path()
+    line = Path()
     line.moveTo(30, 30)
     line.lineTo(170, 60)
     _, painted = masks(line, open_stroke=True)
@@ -652,6 +720,7 @@ def test_wide_corners_of_a_centre_line_with_a_repeated_vertex():
     assert len(corners) >= 1 and np.all(corners < len(out))
 
 
+@skia_drawn
 def test_a_page_outline_meeting_its_dog_ear_in_a_bitmap_has_no_spurs_poking_out():
     """A page whose outline meets its dog-ear, as a 173 px bitmap (strokes 29 px wide on the
     canvas): at the two junctions the outline's share of the ink thinned to a leg about a
@@ -718,6 +787,7 @@ def test_a_grid_in_a_small_bitmap_keeps_its_cells_corners_sharp():
     assert iou(drawn, ink) > 0.975
 
 
+@skia_drawn
 def test_a_junction_whose_third_leg_is_short_is_moved_to_where_the_legs_cross():
     """A K as a 24 px bitmap: its upper arm runs on past the lower arm's junction to the
     stem for less than two stroke widths, too short a leg to read, so the stem's junction

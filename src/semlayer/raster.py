@@ -53,13 +53,14 @@ def skia_or_none():
     return _skia
 
 
-RESVG_REACH = 2e6
+RESVG_REACH = 1e7
 """Pixels from the canvas's origin beyond which resvg is not asked to draw. Its rasterizer
 (tiny-skia) loses precision far out: a two-unit line from (-v, -v) to (v, v) across a
-24-unit view box at 512 px is drawn right at v = 1e5 (2.1e6 px), 396 pixels wrong at 2e5
-(4.3e6 px), 1,984 at 1e6; where a path or a stroke reaches about 2e9 px it panics, and at
-some sizes the panic's clean-up panics again and aborts the whole process (exit 134, no
-Python error). Documents beyond this reach go to skia where it loads, else are refused."""
+24-unit view box at 512 px is drawn right at v = 1e5 (2.1e6 px), 396 of the 262,144 pixels
+wrong at 2e5 and 5e5 (1.1e7 px), 1,984 at 1e6, 16 % more ink than it has at 1e7; where a
+path or a stroke reaches about 2e9 px it panics, and at some sizes the panic's clean-up
+panics again and aborts the whole process (exit 134, no Python error). Documents beyond
+this reach go to skia where it loads, else are refused."""
 
 _NUMBER = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?")
 _VIEW_BOX = re.compile(r"<(?:\w+:)?svg\b[^>]*?\bviewBox\s*=\s*[\"']([^\"']*)[\"']", re.S)

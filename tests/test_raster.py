@@ -222,3 +222,18 @@ def test_what_a_panic_prints_is_dropped_and_other_output_passed_on(capfd):
     with raster._panic_output_dropped():
         os.write(2, b"a warning\n")
     assert capfd.readouterr().err == "a warning\n"
+
+
+def test_without_a_standard_error_the_block_runs_as_it_is(monkeypatch):
+    import os
+
+    def no_fd(fd):
+        raise OSError("bad file descriptor")
+
+    monkeypatch.setattr(os, "dup", no_fd)
+    with pytest.raises(RuntimeError) as raised:
+        with raster._panic_output_dropped():
+            raise RuntimeError("panic")
+    assert raised.value.__context__ is None  # not raised while handling the OSError
+    with raster._panic_output_dropped():
+        pass

@@ -154,6 +154,8 @@ def _panic_output_dropped():
         sys.stderr.flush()
         saved = os.dup(2)
     except (OSError, ValueError, AttributeError):  # no standard error to redirect
+        saved = None
+    if saved is None:
         yield
         return
     with tempfile.TemporaryFile() as held:

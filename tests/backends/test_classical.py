@@ -1,5 +1,7 @@
 """Classical segmentation and completion on hand-built icons whose answers are known."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -632,6 +634,54 @@ def test_settle_keeps_a_part_whose_new_outline_would_show():
     drawing, part, top = _notched_stack('<rect x="170" y="60" width="80" height="140"/>')
     grown = settle(drawing, [part, top], backend=ClassicalCompleter(settle_hull=True))[0]
     assert not (grown.amodal & ~part.amodal & ~top.amodal).any()
+
+
+def _capped_disc(cover: str):
+    """A disc whose cap above y = 200 lies under ``cover``, as the convexity prior left it
+    (the disc cut along the chord, method ``hull``), and the cover, bottom to top."""
+    from semlayer.backends.classical import shapes as geo
+    from semlayer.types import AmodalPart
+
+    angles = np.linspace(np.arcsin(-80 / 150), np.pi - np.arcsin(-80 / 150), 400)
+    ring = np.column_stack([256 + 150 * np.cos(angles), 280 + 150 * np.sin(angles)])  # y down: the lower arc
+    if geo.signed_area(ring) < 0:
+        ring = ring[::-1]
+    cut = "<path d='M" + " ".join(f"{x:.2f} {y:.2f}" for x, y in ring) + "Z'/>"
+    drawing = drawing_of(cut, cover)
+    shape = geo.fill_rings([ring], drawing.shape)
+    above = painted_mask(cover)
+    cut = painted_mask(cut)
+    part = AmodalPart(
+        id=0, visible=cut & ~above, amodal=cut, fragments=(0,), shape=shape, outline=(ring.copy(),), method="hull",
+    )
+    top = AmodalPart(id=1, visible=above, amodal=above, fragments=(1,), method="visible")
+    return drawing, part, top, painted_mask('<circle cx="256" cy="280" r="150"/>')
+
+
+def test_settle_completes_a_hull_part_whose_outline_is_an_ellipse_to_the_ellipse():
+    from semlayer.stages.complete import settle
+
+    drawing, part, top, disc = _capped_disc('<rect x="80" y="100" width="352" height="106"/>')
+    assert iou(part.amodal, disc) < 0.9
+    grown, same = settle(drawing, [part, top], backend=ClassicalCompleter())
+    assert same is top
+    assert grown.method == "ellipse" and iou(grown.amodal, disc) > 0.98
+    assert not (grown.amodal & ~part.amodal & ~top.amodal).any()  # added only under the cover
+    # A bridged part too; not a part left as seen, nor where the cover lies below, nor
+    # with the option off.
+    assert settle(drawing, [replace(part, method="bridge"), top], backend=ClassicalCompleter())[0].method == "ellipse"
+    assert settle(drawing, [replace(part, method="visible"), top], backend=ClassicalCompleter())[0].method == "visible"
+    assert settle(drawing, [top, part], backend=ClassicalCompleter())[1] is part
+    assert settle(drawing, [part, top], backend=ClassicalCompleter(settle_ellipse=()))[0] is part
+
+
+def test_settle_keeps_the_chord_where_the_ellipse_would_show():
+    from semlayer.stages.complete import settle
+
+    # The cover hides the left half of the cap only: the ellipse's stroke would show on the
+    # paper right of it.
+    drawing, part, top, _ = _capped_disc('<rect x="80" y="100" width="176" height="106"/>')
+    assert settle(drawing, [part, top], backend=ClassicalCompleter())[0] is part
 
 
 def test_settle_refuses_a_backend_that_grows_a_part_outside_the_parts_above_it():

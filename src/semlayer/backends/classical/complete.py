@@ -218,6 +218,16 @@ class ClassicalCompleter:
     ``cache/train6`` 98.14 / 80.67 -> 98.11 / 81.06, ``cache/noto6`` 93.43 / 74.71 -> 93.22 /
     74.92, ``cache/tune`` 97.98 / 79.54 -> 97.89 / 79.92 (PNG 97.22 / 79.44 with it); where
     the order is wrong, the part grows under parts that truly lie below it."""
+    settle_ellipse: tuple[str, ...] = ("hull", "bridge")
+    """Once the order is known, parts completed by these methods whose outline where it
+    shows is an ellipse become that ellipse under the parts now above them (:meth:`settle`,
+    with the ellipse prior's tests). During completion the ellipse prior may only run under
+    the parts that the provisional rank puts above (or that no vote relates); the outer band
+    of twemoji's flying disc, whose far rim the swoosh hides, kept its hull there (amodal
+    IoU 0.46, 0.96 as the ellipse). Empty turns it off. SVG input, partly hidden mIoU, off ->
+    on: ``cache/train6`` 80.60 -> 80.88 (14 cases better, 2 worse; fully visible 98.29 ->
+    98.30), ``cache/noto6`` 74.91 -> 75.00 (4 better, 0 worse); with ``visible`` as well
+    80.85 and 75.00, fully visible -0.00 and -0.02; ``hull`` alone 80.74 and 74.91."""
     hull_inside: float = 0.6
     """Share of an upper part's visible area that must lie inside the convex hull for the
     hull to grow under it. A part sitting in another's hollow (an iris in an eye, a screen in
@@ -454,13 +464,20 @@ class ClassicalCompleter:
         return part_map, uppers, mine
 
     def settle(self, drawing: Drawing, stack: Sequence[AmodalPart]) -> list[AmodalPart]:
-        """Once the order is known (``stack`` bottom to top): each part the hull prior grew
+        """Once the order is known (``stack`` bottom to top), two refinements; what either
+        adds lies under the parts now above.
+
+        Each part completed by a method in :attr:`settle_ellipse` whose outline, where it
+        shows, is an ellipse by the ellipse prior's tests becomes that ellipse under the
+        parts now above it (:meth:`_settle_ellipse`).
+
+        With :attr:`settle_hull`, each other part the hull prior grew
         (method ``hull``) grows to its whole convex hull where the parts now above it paint,
         whichever they are (:meth:`_hull_pockets` with :attr:`hull_inside` 0; during
         completion only the upper parts lying inside the hull that the provisional rank puts
-        above could fill a pocket). The drawing does not change: what is added lies under
-        upper parts. See :attr:`settle_hull`."""
-        if not (self.hull and self.settle_hull) or len(stack) < 2:
+        above could fill a pocket). See :attr:`settle_hull`."""
+        settle_hull = self.hull and self.settle_hull
+        if not (settle_hull or self.settle_ellipse) or len(stack) < 2:
             return list(stack)
         w = float(drawing.stroke_width)
         shape = drawing.shape
@@ -479,7 +496,14 @@ class ClassicalCompleter:
         any_upper = replace(self, hull_inside=0.0)
         out = list(stack)
         for k, p in enumerate(stack):
-            if p.method != "hull" or p.shape is None or p.outline is None or len(p.outline) != 1 or not above[k].any():
+            if p.shape is None or p.outline is None or len(p.outline) != 1 or not above[k].any():
+                continue
+            if p.method in self.settle_ellipse:
+                grown = self._settle_ellipse(p, above[k], drawing.ink, w)
+                if grown is not None:
+                    out[k] = grown
+                    continue
+            if not settle_hull or p.method != "hull":
                 continue
             mine = p.visible & drawing.ink
             ring = any_upper._hull_pockets(p.outline[0], p.shape, seen, part_map, list(range(k + 1, n)), mine, w, shape)
@@ -494,6 +518,43 @@ class ClassicalCompleter:
                 continue
             out[k] = replace(p, amodal=amodal, shape=grown, outline=(ring,))
         return out
+
+    def _settle_ellipse(self, p: AmodalPart, above: np.ndarray, ink: np.ndarray, w: float) -> AmodalPart | None:
+        """``p`` completed to the ellipse through its outline where the outline shows (not
+        under ``above``, the parts now above it), or None when that outline is no ellipse by
+        the ellipse prior's tests (:meth:`_build`), the ellipse would leave out some of the
+        part's shape, or its stroke would show on paper outside ``above`` and the part's own
+        paint (on ``ink`` it draws nothing new). The part grows only under ``above``."""
+        ring = p.outline[0]
+        h, wd = above.shape
+        cols = np.clip(np.floor(ring[:, 0]).astype(int), 0, wd - 1)
+        rows = np.clip(np.floor(ring[:, 1]).astype(int), 0, h - 1)
+        free = ring[~dilate(above, w / 2.0)[rows, cols]]
+        if len(free) < 12:
+            return None
+        ell = geo.fit_ellipse(free)
+        if ell is None:
+            return None
+        shape_area = float(np.count_nonzero(p.shape))
+        if not (
+            geo.ellipse_distance(ell, free).max() < 0.7 + self.ellipse_tolerance * w
+            and math.pi * ell[2] * ell[3] < self.ellipse_max_growth * max(shape_area, 1.0)
+            and _angular_span(ell, free) > self.ellipse_min_span
+            and _coverage(ell, free, 1.5) > self.ellipse_min_span / 400.0
+        ):
+            return None
+        outline = geo.ellipse_points(ell)
+        if geo.signed_area(outline) < 0:
+            outline = outline[::-1]
+        grown = geo.fill_rings([outline], above.shape)
+        if np.count_nonzero(p.shape & ~dilate(grown, 1.0)) > w:
+            return None  # the ellipse would cut the part's shape
+        if _inside_fraction(outline, above | p.amodal | ink, w) <= 0.97:
+            return None  # its stroke would show (the ellipse prior's test)
+        amodal = (dilate(grown, w / 2.0 + 0.5) & above) | p.amodal
+        if np.count_nonzero(amodal & ~p.amodal) <= w * w:
+            return None
+        return replace(p, amodal=amodal, shape=grown, outline=(outline,), method="ellipse")
 
     def cue_votes(self, drawing: Drawing, parts: Sequence[VisiblePart]) -> dict[str, np.ndarray]:
         """The depth votes of step 2, one ``(n, n)`` matrix per cue (``[i, j]``: part i above

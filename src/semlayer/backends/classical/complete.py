@@ -529,7 +529,10 @@ class ClassicalCompleter:
         h, wd = above.shape
         cols = np.clip(np.floor(ring[:, 0]).astype(int), 0, wd - 1)
         rows = np.clip(np.floor(ring[:, 1]).astype(int), 0, h - 1)
-        free = ring[~dilate(above, w / 2.0)[rows, cols]]
+        m = int(math.ceil(w)) + 2
+        r0, c0 = max(0, rows.min() - m), max(0, cols.min() - m)
+        near_above = dilate(above[r0 : rows.max() + m + 1, c0 : cols.max() + m + 1], w / 2.0)
+        free = ring[~near_above[rows - r0, cols - c0]]
         if len(free) < 12:
             return None
         ell = geo.fit_ellipse(free)
@@ -547,13 +550,20 @@ class ClassicalCompleter:
         if geo.signed_area(outline) < 0:
             outline = outline[::-1]
         grown = geo.fill_rings([outline], above.shape)
-        if np.count_nonzero(p.shape & ~dilate(grown, 1.0)) > w:
-            return None  # the ellipse would cut the part's shape
-        if _inside_fraction(outline, above | p.amodal | ink, w) <= 0.97:
-            return None  # its stroke would show (the ellipse prior's test)
-        amodal = (dilate(grown, w / 2.0 + 0.5) & above) | p.amodal
-        if np.count_nonzero(amodal & ~p.amodal) <= w * w:
+        box = bbox(grown | p.shape, m)
+        if box is None:
             return None
+        g = grown[box]
+        if np.count_nonzero(p.shape[box] & ~dilate(g, 1.0)) > w:
+            return None  # the ellipse would cut the part's shape
+        shift = np.array([box[1].start, box[0].start], dtype=float)
+        if _inside_fraction(outline - shift, above[box] | p.amodal[box] | ink[box], w) <= 0.97:
+            return None  # its stroke would show (the ellipse prior's test)
+        added = dilate(g, w / 2.0 + 0.5) & above[box] & ~p.amodal[box]
+        if np.count_nonzero(added) <= w * w:
+            return None
+        amodal = p.amodal.copy()
+        amodal[box] |= added
         return replace(p, amodal=amodal, shape=grown, outline=(outline,), method="ellipse")
 
     def cue_votes(self, drawing: Drawing, parts: Sequence[VisiblePart]) -> dict[str, np.ndarray]:

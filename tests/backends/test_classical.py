@@ -616,7 +616,7 @@ def test_settle_grows_a_hull_part_to_its_hull_under_the_parts_now_above_it():
     drawing, part, top = _notched_stack(cover)
     full = painted_mask('<rect x="100" y="100" width="300" height="300"/>')
     assert iou(part.amodal, full) < 0.95
-    on = ClassicalCompleter(settle_hull=True)
+    on = ClassicalCompleter()  # on by default
     grown, same = settle(drawing, [part, top], backend=on)
     assert same is top
     assert iou(grown.amodal, full) > 0.99
@@ -624,7 +624,18 @@ def test_settle_grows_a_hull_part_to_its_hull_under_the_parts_now_above_it():
     assert grown.outline is not None and len(grown.outline) == 1
     # Nothing changes where the cover is not above, or with the option off.
     assert settle(drawing, [top, part], backend=on)[1] is part
-    assert settle(drawing, [part, top], backend=ClassicalCompleter())[0] is part  # off by default
+    assert settle(drawing, [part, top], backend=ClassicalCompleter(settle_hull=False))[0] is part
+
+
+def test_settle_grows_a_hull_part_only_under_upper_parts_lying_mostly_inside_its_hull():
+    from semlayer.stages.complete import settle
+
+    # Half of this cover's visible area lies above the square, outside its hull.
+    drawing, part, top = _notched_stack('<rect x="170" y="0" width="160" height="200"/>')
+    full = painted_mask('<rect x="100" y="100" width="300" height="300"/>')
+    assert settle(drawing, [part, top], backend=ClassicalCompleter())[0] is part
+    grown = settle(drawing, [part, top], backend=ClassicalCompleter(settle_hull_inside=0.0))[0]
+    assert iou(grown.amodal, full) > 0.99
 
 
 def test_settle_keeps_a_part_whose_new_outline_would_show():

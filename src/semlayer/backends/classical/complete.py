@@ -211,13 +211,21 @@ class ClassicalCompleter:
     ``cache/tune`` (100 cases, 6 and 14 px), no hull -> default: SVG partly hidden 78.9 ->
     79.3 (6 px 83.6 -> 83.4, 14 px 74.2 -> 75.2), PNG 78.5 -> 78.9; the other figures within
     0.1, PNG fidelity 96.9 -> 96.7."""
-    settle_hull: bool = False
+    settle_hull: bool = True
     """Once the order is known, grow parts the hull prior completed to their whole hull
-    under the parts above them (:meth:`settle`). Off by default: it trades fully visible
-    mIoU for partly hidden mIoU. SVG input, fully visible / partly hidden, off -> on:
-    ``cache/train6`` 98.14 / 80.67 -> 98.11 / 81.06, ``cache/noto6`` 93.43 / 74.71 -> 93.22 /
-    74.92, ``cache/tune`` 97.98 / 79.54 -> 97.89 / 79.92 (PNG 97.22 / 79.44 with it); where
-    the order is wrong, the part grows under parts that truly lie below it."""
+    under the parts now above them that lie :attr:`settle_hull_inside` inside that hull
+    (:meth:`settle`). During completion the upper parts are the provisional rank's. SVG
+    input, fully visible / partly hidden mIoU (``benchmarks/compare.py``, cases better /
+    worse), off -> on: ``cache/train6`` 98.30 / 80.88 -> 98.30 / 81.02 (22 / 7), ``cache/noto6``
+    94.58 / 75.00 -> 94.55 / 75.31 (18 / 11). With any upper part (inside 0): 98.29 / 81.16
+    and 94.37 / 75.37; bridged parts too (inside 0.6): 98.10 / 81.19 and 94.11 / 75.53. Where
+    the order is wrong, the part grows under parts that truly lie below it. (Measured before
+    :attr:`settle_ellipse`, with inside 0, off -> on: train6 98.14 / 80.67 -> 98.11 / 81.06,
+    noto6 93.43 / 74.71 -> 93.22 / 74.92, ``cache/tune`` 97.98 / 79.54 -> 97.89 / 79.92.)"""
+    settle_hull_inside: float = 0.6
+    """:attr:`hull_inside` for :attr:`settle_hull`."""
+    settle_hull_methods: tuple[str, ...] = ("hull",)
+    """Completion methods :attr:`settle_hull` grows."""
     settle_ellipse: tuple[str, ...] = ("hull", "bridge")
     """Once the order is known, parts completed by these methods whose outline where it
     shows is an ellipse become that ellipse under the parts now above them (:meth:`settle`,
@@ -471,11 +479,11 @@ class ClassicalCompleter:
         shows, is an ellipse by the ellipse prior's tests becomes that ellipse under the
         parts now above it (:meth:`_settle_ellipse`).
 
-        With :attr:`settle_hull`, each other part the hull prior grew
-        (method ``hull``) grows to its whole convex hull where the parts now above it paint,
-        whichever they are (:meth:`_hull_pockets` with :attr:`hull_inside` 0; during
-        completion only the upper parts lying inside the hull that the provisional rank puts
-        above could fill a pocket). See :attr:`settle_hull`."""
+        With :attr:`settle_hull`, each other part the hull prior grew (method ``hull``)
+        grows to its whole convex hull where the parts now above it paint that lie
+        :attr:`settle_hull_inside` inside the hull (:meth:`_hull_pockets`; during completion
+        only the upper parts that the provisional rank puts above could fill a pocket). See
+        :attr:`settle_hull`."""
         settle_hull = self.hull and self.settle_hull
         if not (settle_hull or self.settle_ellipse) or len(stack) < 2:
             return list(stack)
@@ -493,7 +501,7 @@ class ClassicalCompleter:
         for k, v in enumerate(visible):
             part_map[v] = k
         seen = [_Seen(v) for v in visible]
-        any_upper = replace(self, hull_inside=0.0)
+        any_upper = replace(self, hull_inside=self.settle_hull_inside)
         out = list(stack)
         for k, p in enumerate(stack):
             if p.shape is None or p.outline is None or len(p.outline) != 1 or not above[k].any():
@@ -503,7 +511,7 @@ class ClassicalCompleter:
                 if grown is not None:
                     out[k] = grown
                     continue
-            if not settle_hull or p.method != "hull":
+            if not settle_hull or p.method not in self.settle_hull_methods:
                 continue
             mine = p.visible & drawing.ink
             ring = any_upper._hull_pockets(p.outline[0], p.shape, seen, part_map, list(range(k + 1, n)), mine, w, shape)

@@ -624,7 +624,7 @@ def test_settle_grows_a_hull_part_to_its_hull_under_the_parts_now_above_it():
     assert grown.outline is not None and len(grown.outline) == 1
     # Nothing changes where the cover is not above, or with the option off.
     assert settle(drawing, [top, part], backend=on)[1] is part
-    assert settle(drawing, [part, top], backend=ClassicalCompleter(settle_hull=False))[0] is part
+    assert settle(drawing, [part, top], backend=ClassicalCompleter(settle_hull=False, settle_box=False))[0] is part
 
 
 def test_settle_grows_a_hull_part_only_under_upper_parts_lying_mostly_inside_its_hull():
@@ -636,6 +636,86 @@ def test_settle_grows_a_hull_part_only_under_upper_parts_lying_mostly_inside_its
     assert settle(drawing, [part, top], backend=ClassicalCompleter())[0] is part
     grown = settle(drawing, [part, top], backend=ClassicalCompleter(settle_hull_inside=0.0))[0]
     assert iou(grown.amodal, full) > 0.99
+
+
+PAGES = tuple(f'<rect x="{x}" y="{y}" width="280" height="340" rx="30"/>' for x, y in ((160, 40), (120, 80), (80, 120)))
+"""Three stacked pages, back to front, each showing along its top and right edges."""
+
+
+def test_settle_completes_pages_whose_corners_hide_under_the_pages_in_front_to_their_boxes():
+    from semlayer.stages.complete import settle
+
+    drawing = drawing_of(*PAGES)
+    truths = [painted_mask(page) for page in PAGES]
+    _, stack = run(drawing)
+    pages = [best_match(stack, t) for t in truths]
+    assert [stack.index(p) for p in pages] == [0, 1, 2]
+    settled = settle(drawing, stack, backend=ClassicalCompleter())
+    for k in (0, 1):
+        assert iou(stack[k].amodal, truths[k]) < 0.9  # the completer alone leaves the corner out
+        assert settled[k].method == "box"
+        assert iou(settled[k].amodal, truths[k]) > 0.98
+        covered = np.logical_or.reduce([p.amodal for p in stack[k + 1 :]])
+        assert not (settled[k].amodal & ~stack[k].amodal & ~covered).any()  # added only under the pages in front
+        assert settled[k].outline is not None and len(settled[k].outline) == 1
+    assert settled[2] is stack[2]
+    assert [p.method for p in settle(drawing, stack, backend=ClassicalCompleter(settle_box=False))].count("box") == 0
+
+
+def _seen_under(points, cover: str, method: str = "visible"):
+    """The polygon ``points`` as the completer left it (method ``method``) under ``cover``,
+    and the cover, bottom to top."""
+    from semlayer.backends.classical import shapes as geo
+    from semlayer.types import AmodalPart
+
+    corners = np.asarray(points, dtype=float)
+    ring = np.vstack([np.linspace(corners[i], corners[(i + 1) % len(corners)], 100, endpoint=False) for i in range(len(corners))])
+    if geo.signed_area(ring) < 0:
+        ring = ring[::-1]
+    element = "<path d='M" + " ".join(f"{x:g} {y:g}" for x, y in corners) + "Z'/>"
+    drawing = drawing_of(element, cover)
+    below, above = painted_mask(element), painted_mask(cover)
+    part = AmodalPart(
+        id=0, visible=below & ~above, amodal=below, fragments=(0,),
+        shape=geo.fill_rings([ring], drawing.shape), outline=(ring,), method=method,
+    )
+    top = AmodalPart(id=1, visible=above, amodal=above, fragments=(1,), method="visible")
+    return drawing, part, top
+
+
+def test_box_corners_show_where_the_part_fills_them():
+    from semlayer.backends.classical import shapes as geo
+    from semlayer.backends.classical.complete import _box_corner
+
+    def filled(ring):
+        return geo.fill_rings([np.asarray(ring, dtype=float)], (512, 512))
+
+    rounded = filled(geo.rounded_rect_points(100, 100, 400, 400, 30))
+    assert all(_box_corner(rounded, x, y, sx, sy, 45) for x, y, sx, sy in ((100, 100, 1, 1), (400, 100, -1, 1), (100, 400, 1, -1), (400, 400, -1, -1)))
+    # A page showing along its top and right edges, 25 px wide, under the page in front.
+    sliver = rounded & ~filled([(60, 125), (375, 125), (375, 460), (60, 460)])
+    assert _box_corner(sliver, 400, 100, -1, 1, 45) and _box_corner(sliver, 100, 100, 1, 1, 45)
+    assert not _box_corner(sliver, 100, 400, 1, -1, 45)  # hidden under the front page
+
+
+def test_settle_keeps_a_triangle_whose_box_would_show_a_triangle():
+    from semlayer.stages.complete import settle
+
+    # The cover hides the triangle's lower tip; the rest of its box is paper.
+    drawing, part, top = _seen_under([(100, 100), (400, 100), (100, 400)], '<rect x="60" y="330" width="120" height="120"/>', "bridge")
+    # Three corners of its box show (two of them tips), but the box would lie on paper.
+    assert settle(drawing, [part, top], backend=ClassicalCompleter())[0] is part
+
+
+def test_settle_keeps_a_c_round_a_nested_part_a_c():
+    from semlayer.stages.complete import settle
+
+    # Four corners of the C's box show and its slot lies under the nested part, but the
+    # slot is a pocket the C surrounds on three sides, not a hidden corner.
+    c_shape = [(400, 120), (110, 120), (110, 300), (400, 300), (400, 250), (170, 250), (170, 170), (400, 170)]
+    drawing, part, top = _seen_under(c_shape, '<rect x="170" y="170" width="260" height="80" rx="10"/>')
+    assert settle(drawing, [part, top], backend=ClassicalCompleter())[0] is part
+    assert settle(drawing, [part, top], backend=ClassicalCompleter(settle_box_border=0.0))[0].method == "box"
 
 
 def test_settle_keeps_a_part_whose_new_outline_would_show():

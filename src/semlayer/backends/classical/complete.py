@@ -226,6 +226,34 @@ class ClassicalCompleter:
     """:attr:`hull_inside` for :attr:`settle_hull`."""
     settle_hull_methods: tuple[str, ...] = ("hull",)
     """Completion methods :attr:`settle_hull` grows."""
+    settle_box: bool = True
+    """Once the order is known, a part that shows at :attr:`settle_box_corners` or more
+    corners of its bounding box (that of its outline where it shows), and whose box lies,
+    but for :attr:`settle_box_off` of its area, in the part and the parts now above it,
+    becomes that box under those parts (:meth:`_settle_box`; its corners rounded about as
+    the ones that show): the stacked pages of a book, a flag's field under its bands, a
+    button's square under its symbol. What the box leaves out under the parts above (a
+    bridge that swung wide) goes. SVG input, ``benchmarks/compare.py`` against
+    ``settle_box=false`` (fully visible / partly hidden mIoU, cases better / worse in
+    partly hidden): ``cache/train6`` 98.30 / 81.02 -> 98.30 / 81.22 (13 / 5), as PNG 97.60
+    / 80.86 -> 97.60 / 81.06 (14 / 5); ``cache/noto6`` 94.55 / 75.31 -> 94.55 / 76.37 (16 /
+    0). Fidelity falls by 0.02 to 0.04: a box's hidden edge that runs under an upper
+    part's outline draws that stroke twice, a pixel wider where it is antialiased. With any
+    number of corners, simulated on the default pipeline's parts: train6 fully visible
+    -0.15 (a cricket's wing grown into its body, an envelope's flap down its front)."""
+    settle_box_corners: int = 3
+    """Corners of its bounding box at which a part must show for :attr:`settle_box`."""
+    settle_box_off: float = 0.01
+    """Share of the box that may lie outside the part and the parts above it (and is left
+    out) for :attr:`settle_box`."""
+    settle_box_border: float = 0.25
+    """Share of the outline of what :attr:`settle_box` adds that must run along the box's
+    edge: low where the box fills a pocket that the part surrounds on three sides (noto's
+    blue book: the C of its pages' curl round the nested curl, 0.11, where the hidden
+    corners of stacked pages and flags' fields give 0.43 to 0.61). SVG input, 0 -> 0.25
+    (``benchmarks/compare.py``, on a first version of the step): ``cache/noto6`` fully
+    visible 94.33 -> 94.56, partly hidden 76.26 -> 76.24; ``cache/train6`` 98.30 / 81.23
+    -> 98.30 / 81.23."""
     settle_ellipse: tuple[str, ...] = ("hull", "bridge")
     """Once the order is known, parts completed by these methods whose outline where it
     shows is an ellipse become that ellipse under the parts now above them (:meth:`settle`,
@@ -472,8 +500,8 @@ class ClassicalCompleter:
         return part_map, uppers, mine
 
     def settle(self, drawing: Drawing, stack: Sequence[AmodalPart]) -> list[AmodalPart]:
-        """Once the order is known (``stack`` bottom to top), two refinements; what either
-        adds lies under the parts now above.
+        """Once the order is known (``stack`` bottom to top), three refinements; what any
+        of them adds lies under the parts now above.
 
         Each part completed by a method in :attr:`settle_ellipse` whose outline, where it
         shows, is an ellipse by the ellipse prior's tests becomes that ellipse under the
@@ -483,9 +511,13 @@ class ClassicalCompleter:
         grows to its whole convex hull where the parts now above it paint that lie
         :attr:`settle_hull_inside` inside the hull (:meth:`_hull_pockets`; during completion
         only the upper parts that the provisional rank puts above could fill a pocket). See
-        :attr:`settle_hull`."""
+        :attr:`settle_hull`.
+
+        Then, with :attr:`settle_box`, a part that shows at three corners of its bounding
+        box, the rest of which the parts now above it hide, becomes that box
+        (:meth:`_settle_box`)."""
         settle_hull = self.hull and self.settle_hull
-        if not (settle_hull or self.settle_ellipse) or len(stack) < 2:
+        if not (settle_hull or self.settle_ellipse or self.settle_box) or len(stack) < 2:
             return list(stack)
         w = float(drawing.stroke_width)
         shape = drawing.shape
@@ -511,21 +543,99 @@ class ClassicalCompleter:
                 if grown is not None:
                     out[k] = grown
                     continue
-            if not settle_hull or p.method not in self.settle_hull_methods:
-                continue
-            mine = p.visible & drawing.ink
-            ring = any_upper._hull_pockets(p.outline[0], p.shape, seen, part_map, list(range(k + 1, n)), mine, w, shape)
-            if ring is None:
-                continue
-            grown = geo.fill_rings([ring], shape)
-            painted = dilate(grown, w / 2.0)
-            if np.count_nonzero(painted & ~(above[k] | p.amodal)) > w:
-                continue  # the new outline would show: keep the part as it is
-            amodal = (painted & above[k]) | p.amodal
-            if np.count_nonzero(amodal & ~p.amodal) <= w * w:
-                continue
-            out[k] = replace(p, amodal=amodal, shape=grown, outline=(ring,))
+            if settle_hull and p.method in self.settle_hull_methods:
+                out[k] = self._settle_hull(any_upper, p, k, seen, part_map, above[k], drawing.ink, w) or p
+            if self.settle_box:
+                out[k] = self._settle_box(out[k], above[k], drawing.ink, w) or out[k]
         return out
+
+    @staticmethod
+    def _settle_hull(any_upper, p, k, seen, part_map, above, ink, w) -> AmodalPart | None:
+        """``p`` (``k`` in the stack) grown to its hull under the parts above (the hull
+        pockets of ``any_upper``, whose uppers are all parts above ``k``), or None."""
+        shape = above.shape
+        mine = p.visible & ink
+        ring = any_upper._hull_pockets(p.outline[0], p.shape, seen, part_map, list(range(k + 1, len(seen))), mine, w, shape)
+        if ring is None:
+            return None
+        grown = geo.fill_rings([ring], shape)
+        painted = dilate(grown, w / 2.0)
+        if np.count_nonzero(painted & ~(above | p.amodal)) > w:
+            return None  # the new outline would show: keep the part as it is
+        amodal = (painted & above) | p.amodal
+        if np.count_nonzero(amodal & ~p.amodal) <= w * w:
+            return None
+        return replace(p, amodal=amodal, shape=grown, outline=(ring,))
+
+    def _settle_box(self, p: AmodalPart, above: np.ndarray, ink: np.ndarray, w: float) -> AmodalPart | None:
+        """``p`` grown to its bounding box under ``above`` (the parts now above it), or None
+        where its shape fills fewer than :attr:`settle_box_corners` corners of the box, more
+        than :attr:`settle_box_off` of the box would lie outside the part and ``above``, or
+        the grown outline would show. The box is that of the part's outline (its stroke's
+        centre line) where it shows, its corners rounded as the sharpest of the corners that
+        show, a little sharper."""
+        if p.shape is None or p.outline is None or len(p.outline) != 1 or not above.any():
+            return None
+        ring = np.asarray(p.outline[0], dtype=np.float64)
+        h, wd = above.shape
+        cols = np.clip(np.floor(ring[:, 0]).astype(int), 0, wd - 1)
+        rows = np.clip(np.floor(ring[:, 1]).astype(int), 0, h - 1)
+        free = ring[~dilate(above, w / 2.0)[rows, cols]]  # the outline where it shows
+        if len(free) < 12:
+            return None
+        x0, y0 = free.min(axis=0)
+        x1, y1 = free.max(axis=0)
+        shown = bbox(p.shape & ~above)  # and its region where it shows, to the pixel
+        if shown is None:
+            return None
+        x0, x1 = min(x0, shown[1].start), max(x1, shown[1].stop)
+        y0, y1 = min(y0, shown[0].start), max(y1, shown[0].stop)
+        side = min(x1 - x0, y1 - y0)
+        corner = max(3.0 * w, 0.15 * side)
+        if side < 2.5 * corner:
+            return None
+        radii = []
+        for cx, cy, sx, sy in ((x0, y0, 1, 1), (x1, y0, -1, 1), (x0, y1, 1, -1), (x1, y1, -1, -1)):
+            if not _box_corner(p.shape, cx, cy, sx, sy, corner):
+                continue
+            # how far in along the diagonal the shape begins: r (sqrt 2 - 1) for a corner of radius r
+            t = np.arange(0.0, corner, 0.5)
+            rows = np.clip((cy + sy * t / math.sqrt(2.0)).astype(int), 0, p.shape.shape[0] - 1)
+            cols = np.clip((cx + sx * t / math.sqrt(2.0)).astype(int), 0, p.shape.shape[1] - 1)
+            hit = np.flatnonzero(p.shape[rows, cols])
+            radii.append((t[hit[0]] if hit.size else corner) / (math.sqrt(2.0) - 1.0))
+        if len(radii) < self.settle_box_corners:
+            return None
+        # The least radius, a little less: a box corner a pixel too sharp stays a superset
+        # of a corner that shows (a pixel too round would cut it).
+        box_ring = geo.rounded_rect_points(x0, y0, x1, y1, max(0.0, min(radii) - 2.0))
+        box = geo.fill_rings([box_ring], above.shape)
+        mine = p.visible & ink
+        region = box & (p.shape | erode(above | mine, w / 2.0))
+        if np.count_nonzero(box & ~region) > self.settle_box_off * np.count_nonzero(box):
+            return None  # the box would show on paper
+        if np.count_nonzero(p.shape & ~region & ~dilate(above, w / 2.0)) > w:
+            return None  # the box would cut the part where it shows
+        take = region & ~p.shape
+        if np.count_nonzero(take) <= w * w:
+            return None
+        if self.settle_box_border > 0:
+            edge = take & ~erode(take, 1.0)
+            rim = box & ~erode(box, 2.0)
+            if np.count_nonzero(edge & rim) < self.settle_box_border * np.count_nonzero(edge):
+                return None
+        new_ring = _merged_outline(ring, region)
+        if new_ring is None:
+            return None
+        grown = geo.fill_rings([new_ring], above.shape)
+        painted = dilate(grown, w / 2.0)
+        if np.count_nonzero(painted & ~(above | p.amodal)) > w:
+            return None  # the new outline would show
+        # What the box leaves out under the parts above (a bridge that swung wide) goes.
+        amodal = (p.amodal & ~above) | (painted & above) | p.visible
+        if np.count_nonzero(amodal & ~p.amodal) <= w * w:
+            return None
+        return replace(p, amodal=amodal, shape=grown, outline=(new_ring,), method="box")
 
     def _settle_ellipse(self, p: AmodalPart, above: np.ndarray, ink: np.ndarray, w: float) -> AmodalPart | None:
         """``p`` completed to the ellipse through its outline where the outline shows (not
@@ -1252,6 +1362,61 @@ def rank_map(part_map: np.ndarray, rank: np.ndarray) -> np.ndarray:
     """Provisional rank of the part visible at each pixel (-1 where none)."""
     lut = np.concatenate([[-1], rank])
     return lut[part_map + 1]
+
+
+def _box_corner(shape: np.ndarray, cx: float, cy: float, sx: int, sy: int, size: float) -> bool:
+    """Whether ``shape`` shows at the corner ``(cx, cy)`` of its box (``sx``, ``sy``: the
+    directions into the box): 0.45 or more of the square of side ``size`` there. A rounded
+    corner fills 0.79 or more of a square no smaller than its radius, a thin L along two
+    edges about half (half the square wide), a right-angled tip half; a corner that hides
+    under other parts, little or nothing. (That the box lies in the part and the parts
+    above it is tested apart.)"""
+    h, wd = shape.shape
+    c0, c1 = sorted((int(round(cx)), int(round(cx + sx * size))))
+    r0, r1 = sorted((int(round(cy)), int(round(cy + sy * size))))
+    cell = shape[max(r0, 0) : min(r1, h), max(c0, 0) : min(c1, wd)]
+    return bool(cell.size) and float(cell.mean()) >= 0.45
+
+
+def _merged_outline(ring: np.ndarray, grown: np.ndarray) -> np.ndarray | None:
+    """The outline of the region ``grown``: ``ring`` itself where it still bounds
+    ``grown``, the traced outline of ``grown`` where ``ring`` now runs inside it or outside
+    it; None when ``grown`` is not one region."""
+    traced = ClassicalCompleter._traced_outline(grown, ring)
+    if traced is None or abs(geo.signed_area(traced)) < 0.9 * np.count_nonzero(grown):
+        return None  # more than one region, or holes
+    h, wd = grown.shape
+    cols = np.clip(np.floor(ring[:, 0]).astype(int), 0, wd - 1)
+    rows = np.clip(np.floor(ring[:, 1]).astype(int), 0, h - 1)
+    inner = erode(grown, 2.0)[rows, cols] | ~dilate(grown, 2.0)[rows, cols]
+    if not inner.any():
+        return None
+    if inner.all():
+        return traced
+    n = len(ring)
+    start = int(np.flatnonzero(~inner)[0])
+    order = (np.arange(n) + start) % n  # begins on a point that still bounds
+    pieces: list[np.ndarray] = []
+    k = 0
+    while k < n:
+        if not inner[order[k]]:
+            pieces.append(ring[order[k]][None, :])
+            k += 1
+            continue
+        j = k
+        while j < n and inner[order[j]]:
+            j += 1
+        a, b = ring[order[k - 1]], ring[order[j % n]]
+        da, db = np.linalg.norm(traced - a, axis=1), np.linalg.norm(traced - b, axis=1)
+        i0, i1 = int(da.argmin()), int(db.argmin())
+        if da[i0] > 3.0 or db[i1] > 3.0:
+            return traced
+        m = len(traced)
+        stretch = traced[np.arange(i0, i1 if i1 > i0 else i1 + m) % m]
+        pieces.append(stretch[1:] if len(stretch) > 1 else stretch)
+        k = j
+    out = np.vstack(pieces)
+    return out if geo.signed_area(out) > 0 else None
 
 
 def _run_length_pts(pts: np.ndarray) -> float:

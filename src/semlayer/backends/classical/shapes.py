@@ -184,6 +184,32 @@ def ellipse_points(ellipse, n: int | None = None) -> np.ndarray:
     return np.stack([cx + ca * x - sa * y, cy + sa * x + ca * y], axis=1)
 
 
+def rounded_rect_points(x0: float, y0: float, x1: float, y1: float, radius: float, spacing: float = 1.0) -> np.ndarray:
+    """Closed ring ``(N, 2)`` of the rectangle ``[x0, x1] x [y0, y1]`` with its corners
+    rounded by ``radius`` (clamped to half the shorter side), positive signed area, points
+    about ``spacing`` apart."""
+    r = max(0.0, min(float(radius), (x1 - x0) / 2.0, (y1 - y0) / 2.0))
+    pieces = []
+    # corners in the order of positive signed area (y down): top-left, top-right, ...
+    for cx, cy, start in ((x0 + r, y0 + r, math.pi), (x1 - r, y0 + r, 1.5 * math.pi), (x1 - r, y1 - r, 0.0), (x0 + r, y1 - r, 0.5 * math.pi)):
+        n = max(2, int(math.ceil(0.5 * math.pi * r / spacing)) + 1)
+        t = start + np.linspace(0.0, 0.5 * math.pi, n)
+        pieces.append(np.stack([cx + r * np.cos(t), cy + r * np.sin(t)], axis=1))
+    ring = []
+    for k, arc in enumerate(pieces):
+        ring.append(arc)
+        nxt = pieces[(k + 1) % 4][0]
+        steps = int(np.linalg.norm(nxt - arc[-1]) / spacing)
+        if steps > 1:
+            t = np.linspace(0.0, 1.0, steps, endpoint=False)[1:, None]
+            ring.append(arc[-1] + t * (nxt - arc[-1]))
+    out = np.vstack(ring)
+    keep = np.ones(len(out), dtype=bool)
+    keep[1:] = np.linalg.norm(np.diff(out, axis=0), axis=1) > 1e-9
+    out = out[keep]
+    return out if signed_area(out) > 0 else out[::-1]
+
+
 def ellipse_distance(ellipse, points: np.ndarray) -> np.ndarray:
     """Approximate distance of points to the ellipse outline (radial, in the ellipse frame)."""
     cx, cy, a, b, ang = ellipse

@@ -243,6 +243,11 @@ class ClassicalCompleter:
     -0.15 (a cricket's wing grown into its body, an envelope's flap down its front)."""
     settle_box_corners: int = 3
     """Corners of its bounding box at which a part must show for :attr:`settle_box`."""
+    settle_box_fill: float = 0.45
+    """Share of a corner's square (0.15 of the box's shorter side, at least 3 strokes) a
+    part must fill to show at that corner, for :attr:`settle_box` (:func:`_box_corner`).
+    At 0.35 no case of ``cache/train6`` or ``cache/noto6`` changes (SVG); at 0.6 train6's
+    partly hidden gain falls from +0.19 to +0.11 (thin pages lose a corner)."""
     settle_box_off: float = 0.01
     """Share of the box that may lie outside the part and the parts above it (and is left
     out) for :attr:`settle_box`."""
@@ -596,7 +601,7 @@ class ClassicalCompleter:
             return None
         radii = []
         for cx, cy, sx, sy in ((x0, y0, 1, 1), (x1, y0, -1, 1), (x0, y1, 1, -1), (x1, y1, -1, -1)):
-            if not _box_corner(p.shape, cx, cy, sx, sy, corner):
+            if not _box_corner(p.shape, cx, cy, sx, sy, corner, self.settle_box_fill):
                 continue
             # how far in along the diagonal the shape begins: r (sqrt 2 - 1) for a corner of radius r
             t = np.arange(0.0, corner, 0.5)
@@ -1364,9 +1369,9 @@ def rank_map(part_map: np.ndarray, rank: np.ndarray) -> np.ndarray:
     return lut[part_map + 1]
 
 
-def _box_corner(shape: np.ndarray, cx: float, cy: float, sx: int, sy: int, size: float) -> bool:
+def _box_corner(shape: np.ndarray, cx: float, cy: float, sx: int, sy: int, size: float, fill: float = 0.45) -> bool:
     """Whether ``shape`` shows at the corner ``(cx, cy)`` of its box (``sx``, ``sy``: the
-    directions into the box): 0.45 or more of the square of side ``size`` there. A rounded
+    directions into the box): ``fill`` or more of the square of side ``size`` there. A rounded
     corner fills 0.79 or more of a square no smaller than its radius, a thin L along two
     edges about half (half the square wide), a right-angled tip half; a corner that hides
     under other parts, little or nothing. (That the box lies in the part and the parts
@@ -1375,7 +1380,7 @@ def _box_corner(shape: np.ndarray, cx: float, cy: float, sx: int, sy: int, size:
     c0, c1 = sorted((int(round(cx)), int(round(cx + sx * size))))
     r0, r1 = sorted((int(round(cy)), int(round(cy + sy * size))))
     cell = shape[max(r0, 0) : min(r1, h), max(c0, 0) : min(c1, wd)]
-    return bool(cell.size) and float(cell.mean()) >= 0.45
+    return bool(cell.size) and float(cell.mean()) >= fill
 
 
 def _merged_outline(ring: np.ndarray, grown: np.ndarray) -> np.ndarray | None:

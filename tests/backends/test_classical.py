@@ -176,6 +176,27 @@ def test_bar_cut_in_two_by_an_upper_bar_is_one_part():
     assert stack.index(low) == 0
 
 
+def test_two_boxes_whose_sides_line_up_under_a_band_stay_two_boxes():
+    # The boxes' right sides run on under a band that hides the gap between the boxes;
+    # a tab beside the band leaves only a strip of each box in view there. Continuing the
+    # sides straight would make one C of two boxes that meet across that strip alone.
+    boxes = ('<rect x="60" y="80" width="340" height="120" rx="16"/>',
+             '<rect x="60" y="220" width="340" height="120" rx="16"/>')
+    tab = '<path d="M 380 130 L 380 290 L 300 210 Z"/>'
+    band = '<rect x="370" y="185" width="100" height="50"/>'
+    drawing = drawing_of(*boxes, tab, band)
+    parts = ClassicalSegmenter().segment(drawing)
+
+    def merged(**options):
+        return merge_fragments(ClassicalCompleter(**options).complete(drawing, parts))
+
+    assert any(len(p.fragments) == 2 for p in merged(join_min_contact=0.0))  # the C
+    apart = merged()
+    assert all(len(p.fragments) == 1 for p in apart)
+    for box in boxes:
+        assert iou(best_match(apart, painted_mask(box)).amodal, painted_mask(box)) > 0.9
+
+
 def test_completion_only_grows_under_upper_parts(circle_behind_square):
     drawing, circle, square = circle_behind_square
     parts, stack = run(drawing)

@@ -344,6 +344,23 @@ class ClassicalCompleter:
     votes: 1,098 against 247). So by default they shape the provisional rank only. SVG input,
     order on/off: ``cache/train6`` 85.30 -> 86.84, ``cache/tune6`` 91.86 -> 91.90 (PNG 91.30
     -> 91.89), ``cache/tune2`` 79.38 -> 80.61; the other figures within 0.1."""
+    join_min_contact: float = 0.65
+    """Two fragments that the matching joins into one object by a bridge each way must meet
+    across at least this share of the narrower one's extent across the bridges (measured
+    between the bridges' middles; 0: any contact), else each is closed alone. The stacked
+    boxes of a data-backup icon, whose right sides line up under a band that hides the gap
+    between them, met across 20 px of 325 and became one C of two boxes. A bar under a
+    band, a drum under its hoop and the pieces of a convex part meet across their whole
+    width (1.0). On ``cache/train6`` (SVG) the joins below 0.6 all joined two true parts
+    (a ribbon's loops 0.10, an envelope's flap and letter 0.30, a balloon and its knot
+    0.54), those above 0.7 one part but for a bathtub's rim (0.77); on ``cache/noto6`` a
+    basketball's seams joined rightly at 0.68 and 0.75, the pieces of a dollar sign's S
+    (pieces already mixed, 0.28 and 0.40) too. ``benchmarks/compare.py`` against 0, SVG
+    input (visible mIoU / fully visible / partly hidden / order, cases better / worse in
+    visible mIoU): train6 93.97 / 98.30 / 81.22 / 89.29 -> 94.37 / 98.35 / 81.43 / 89.34
+    (5 / 0); noto6 88.60 / 94.55 / 76.37 / 79.94 -> 88.57 / 94.55 / 76.33 / 79.91 (0 / 1,
+    the dollar sign). At 0.25 only the ribbon changes; at 0.7 noto6's basketball is lost
+    as well."""
 
     def complete(
         self, drawing: Drawing, parts: Sequence[VisiblePart], *, above: Sequence[tuple[int, int]] = ()
@@ -1057,6 +1074,23 @@ class ClassicalCompleter:
                 cost[a, b] = 8.0
                 links[(a, b)] = _span(contours[e.part], e.index, entries[b].index)[1:-1]
         match = min_cost_assignment(cost)
+        for _ in range(4):
+            narrow = self._narrow_joins(match, exits, entries, links, contours) if self.join_min_contact > 0 else []
+            if not narrow:
+                break
+            for p, q in narrow:
+                rows = [a for a, e in enumerate(exits) if e.part in (p, q)]
+                cols = [b for b, f in enumerate(entries) if f.part in (p, q)]
+                for a in rows:
+                    for b in cols:
+                        if exits[a].part != entries[b].part:
+                            cost[a, b] = np.inf
+                            links.pop((a, b), None)
+                    if not np.isfinite(cost[a]).any():
+                        b = _next_entry(exits[a], blocks)
+                        cost[a, b] = 8.0
+                        links[(a, b)] = _span(contours[exits[a].part], exits[a].index, entries[b].index)[1:-1]
+            match = min_cost_assignment(cost)
         visited: set[tuple[int, int]] = set()
         cycles = []
         for key in sorted(blocks):
@@ -1093,6 +1127,35 @@ class ClassicalCompleter:
                 groups.remove(g)
             groups.append(merged)
         return [(sorted(m), rings, np.vstack(own)) for m, rings, own in groups]
+
+    def _narrow_joins(self, match, exits, entries, links, contours) -> list[tuple[int, int]]:
+        """Pairs of fragments that the matching joins by a bridge each way but that meet
+        across less than :attr:`join_min_contact` of the narrower one's extent across the
+        bridges (measured between the bridges' middles)."""
+        cross: dict[tuple[int, int], list[tuple[np.ndarray, np.ndarray]]] = {}
+        for a, b in enumerate(match):
+            e, f = exits[a], entries[int(b)]
+            if e.part == f.part:
+                continue
+            pts = links.get((a, int(b)))
+            mid = pts[len(pts) // 2] if pts is not None and len(pts) else (e.pos + f.pos) / 2.0
+            chord = f.pos - e.pos
+            cross.setdefault((e.part, f.part), []).append((np.asarray(mid, float), chord))
+        bad = []
+        for (p, q), there in cross.items():
+            if p > q or (q, p) not in cross:
+                continue
+            back = cross[(q, p)]
+            d = sum(c for _, c in there) - sum(c for _, c in back)
+            norm = float(np.linalg.norm(d))
+            if norm < 1e-6:
+                continue
+            across = np.array([-d[1], d[0]]) / norm
+            contact = max(abs(float(np.dot(m1 - m2, across))) for m1, _ in there for m2, _ in back)
+            extent = min(float(np.ptp(contours[k].pts @ across)) for k in (p, q))
+            if contact < self.join_min_contact * extent:
+                bad.append((p, q))
+        return bad
 
     def _hull_objects(self, objects, parts, contours, ranks, rank, own_ink, related, w, shape):
         """Convexity prior. An occluded object whose visible outline's convex hull adds only

@@ -5,7 +5,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from semlayer.backends.classical.complete import ClassicalCompleter, _mean_width
+from semlayer.backends.classical.complete import ClassicalCompleter, _End, _mean_width
 from semlayer.backends.classical.segment import ClassicalSegmenter
 from semlayer.stages.merge import merge_fragments
 from semlayer.stages.order import order_layers
@@ -195,6 +195,36 @@ def test_two_boxes_whose_sides_line_up_under_a_band_stay_two_boxes():
     assert all(len(p.fragments) == 1 for p in apart)
     for box in boxes:
         assert iou(best_match(apart, painted_mask(box)).amodal, painted_mask(box)) > 0.9
+
+
+@pytest.mark.parametrize(
+    "q_box, sides, narrow",
+    [
+        ((0, 100), (100, 0), False),  # a bar under a band: they meet across its width
+        ((0, 100), (90, 70), True),  # two boxes meeting across a strip of 20 px in 100
+        ((40, 60), (60, 40), False),  # a piece meeting a wider one across its own width
+        ((40, 60), (55, 45), True),  # 10 px of the narrower piece's 20
+    ],
+)
+def test_fragments_joined_both_ways_must_meet_across_their_width(q_box, sides, narrow):
+    class Outline:
+        def __init__(self, x0, x1, y0, y1):
+            self.pts = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]], float)
+
+    contours = {0: Outline(0, 100, 0, 50), 1: Outline(*q_box, 80, 130)}
+
+    def end(part, x, y, down):
+        tan = np.array([0.0, 1.0 if down else -1.0])
+        return _End(part, 0, np.array([x, y], float), tan, True, 0.0, 0, frozenset({2}))
+
+    there, back = sides  # x of the bridge from part 0 down to 1, and of the one back up
+    exits = [end(0, there, 50, True), end(1, back, 80, False)]
+    entries = [end(1, there, 80, True), end(0, back, 50, False)]
+    links = {(0, 0): np.array([[there, 65.0]]), (1, 1): np.array([[back, 65.0]])}
+    found = ClassicalCompleter()._narrow_joins(np.array([0, 1]), exits, entries, links, contours)
+    assert found == ([(0, 1)] if narrow else [])
+    assert ClassicalCompleter(join_min_contact=0.0)._narrow_joins(
+        np.array([0, 1]), exits, entries, links, contours) == []
 
 
 def test_completion_only_grows_under_upper_parts(circle_behind_square):

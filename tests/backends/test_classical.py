@@ -201,15 +201,17 @@ def test_two_boxes_whose_sides_line_up_under_a_band_stay_two_boxes():
     "q_box, sides, narrow",
     [
         ((0, 100), (100, 0), False),  # a bar under a band: they meet across its width
-        ((0, 100), (90, 70), True),  # two boxes meeting across a strip of 20 px in 100
+        ((0, 100), (90, 70), True),  # two boxes meeting across a strip of 20 px
         ((40, 60), (60, 40), False),  # a piece meeting a wider one across its own width
         ((40, 60), (55, 45), True),  # 10 px of the narrower piece's 20
     ],
 )
 def test_fragments_joined_both_ways_must_meet_across_their_width(q_box, sides, narrow):
-    class Outline:
+    class Outline:  # a rectangle's outline, a point every pixel
         def __init__(self, x0, x1, y0, y1):
-            self.pts = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]], float)
+            t = np.arange(0, 1, 1 / 400)[:, None]
+            corners = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1], [x0, y0]], float)
+            self.pts = np.vstack([a + t * (b - a) for a, b in zip(corners, corners[1:])])
 
     contours = {0: Outline(0, 100, 0, 50), 1: Outline(*q_box, 80, 130)}
 
@@ -221,10 +223,9 @@ def test_fragments_joined_both_ways_must_meet_across_their_width(q_box, sides, n
     exits = [end(0, there, 50, True), end(1, back, 80, False)]
     entries = [end(1, there, 80, True), end(0, back, 50, False)]
     links = {(0, 0): np.array([[there, 65.0]]), (1, 1): np.array([[back, 65.0]])}
-    found = ClassicalCompleter()._narrow_joins(np.array([0, 1]), exits, entries, links, contours)
-    assert found == ([(0, 1)] if narrow else [])
-    assert ClassicalCompleter(join_min_contact=0.0)._narrow_joins(
-        np.array([0, 1]), exits, entries, links, contours) == []
+    args = (np.array([0, 1]), exits, entries, links, contours, 6.0)
+    assert ClassicalCompleter()._narrow_joins(*args) == ([(0, 1)] if narrow else [])
+    assert ClassicalCompleter(join_min_contact=0.0)._narrow_joins(*args) == []
 
 
 def test_completion_only_grows_under_upper_parts(circle_behind_square):

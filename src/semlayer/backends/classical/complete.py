@@ -346,21 +346,26 @@ class ClassicalCompleter:
     -> 91.89), ``cache/tune2`` 79.38 -> 80.61; the other figures within 0.1."""
     join_min_contact: float = 0.65
     """Two fragments that the matching joins into one object by a bridge each way must meet
-    across at least this share of the narrower one's extent across the bridges (measured
-    between the bridges' middles; 0: any contact), else each is closed alone. The stacked
-    boxes of a data-backup icon, whose right sides line up under a band that hides the gap
-    between them, met across 20 px of 325 and became one C of two boxes. A bar under a
-    band, a drum under its hoop and the pieces of a convex part meet across their whole
-    width (1.0). On ``cache/train6`` (SVG) the joins below 0.6 all joined two true parts
-    (a ribbon's loops 0.10, an envelope's flap and letter 0.30, a balloon and its knot
-    0.54), those above 0.7 one part but for a bathtub's rim (0.77); on ``cache/noto6`` a
-    basketball's seams joined rightly at 0.68 and 0.75, the pieces of a dollar sign's S
-    (pieces already mixed, 0.28 and 0.40) too. ``benchmarks/compare.py`` against 0, SVG
-    input (visible mIoU / fully visible / partly hidden / order, cases better / worse in
-    visible mIoU): train6 93.97 / 98.30 / 81.22 / 89.29 -> 94.37 / 98.35 / 81.43 / 89.34
-    (5 / 0); noto6 88.60 / 94.55 / 76.37 / 79.94 -> 88.57 / 94.55 / 76.33 / 79.91 (0 / 1,
-    the dollar sign). At 0.25 only the ribbon changes; at 0.7 noto6's basketball is lost
-    as well."""
+    across at least this share of the narrower one's width there (0: any contact), else
+    each is closed alone (:meth:`_narrow_joins`). The contact is the distance between the
+    two bridges' middles, across their direction; the width is that of the fragment's
+    outline within twice the contact (at least 4 strokes) of its ends at those bridges. The
+    stacked boxes of a data-backup icon, whose right sides line up under a band that hides
+    the gap between them, met across a 20 px strip of boxes 325 px wide (0.33 of the width
+    near the strip) and became one C of two boxes. A bar under a band, a drum under its
+    hoop, the halves of a U under its buckle and the pieces of a convex part meet across
+    their whole width (about 1). On ``cache/train6`` (SVG) the joins below 0.6 all joined two
+    true parts (a ribbon's loops 0.18, meat and its bone 0.50, a balloon and its knot 0.54,
+    an envelope's flap and letter 0.55), those above 0.7 one part but for a bathtub's rim
+    (0.77); on ``cache/noto6`` a basketball's seams rightly at 0.91 and 0.95, and the pieces of
+    a dollar sign's S (already mixed with the bar's) at 0.45 and 0.74.
+    ``benchmarks/compare.py`` against 0 (visible mIoU / fully visible / partly hidden /
+    order, cases better / worse in visible mIoU): train6 93.97 / 98.30 / 81.22 / 89.29 ->
+    94.37 / 98.35 / 81.43 / 89.34 (5 / 0), as PNG 93.40 / 97.60 / 81.06 / 89.18 -> 93.73 /
+    97.64 / 81.28 / 89.28 (4 / 0); noto6 88.60 / 94.55 / 76.37 / 79.94 -> 88.59 / 94.55 /
+    76.35 / 79.98 (0 / 1, the dollar sign). Against the narrower fragment's whole extent
+    instead (an L's extent is its height, not its arm's width), train6 is the same, noto6
+    88.57 / 94.55 / 76.33 / 79.91."""
 
     def complete(
         self, drawing: Drawing, parts: Sequence[VisiblePart], *, above: Sequence[tuple[int, int]] = ()
@@ -1075,7 +1080,7 @@ class ClassicalCompleter:
                 links[(a, b)] = _span(contours[e.part], e.index, entries[b].index)[1:-1]
         match = min_cost_assignment(cost)
         for _ in range(4):
-            narrow = self._narrow_joins(match, exits, entries, links, contours) if self.join_min_contact > 0 else []
+            narrow = self._narrow_joins(match, exits, entries, links, contours, w) if self.join_min_contact > 0 else []
             if not narrow:
                 break
             for p, q in narrow:
@@ -1128,19 +1133,23 @@ class ClassicalCompleter:
             groups.append(merged)
         return [(sorted(m), rings, np.vstack(own)) for m, rings, own in groups]
 
-    def _narrow_joins(self, match, exits, entries, links, contours) -> list[tuple[int, int]]:
+    def _narrow_joins(self, match, exits, entries, links, contours, w) -> list[tuple[int, int]]:
         """Pairs of fragments that the matching joins by a bridge each way but that meet
-        across less than :attr:`join_min_contact` of the narrower one's extent across the
-        bridges (measured between the bridges' middles)."""
+        across less than :attr:`join_min_contact` of the narrower one's width there: the
+        contact is the distance between the bridges' middles across their direction, the
+        width that of the fragment's outline within twice the contact (at least 4 strokes)
+        of its ends at those bridges."""
         cross: dict[tuple[int, int], list[tuple[np.ndarray, np.ndarray]]] = {}
+        ends: dict[tuple[int, int], list[np.ndarray]] = {}
         for a, b in enumerate(match):
             e, f = exits[a], entries[int(b)]
             if e.part == f.part:
                 continue
             pts = links.get((a, int(b)))
             mid = pts[len(pts) // 2] if pts is not None and len(pts) else (e.pos + f.pos) / 2.0
-            chord = f.pos - e.pos
-            cross.setdefault((e.part, f.part), []).append((np.asarray(mid, float), chord))
+            cross.setdefault((e.part, f.part), []).append((np.asarray(mid, float), f.pos - e.pos))
+            pair = (min(e.part, f.part), max(e.part, f.part))
+            ends.setdefault(pair, []).extend([e, f])
         bad = []
         for (p, q), there in cross.items():
             if p > q or (q, p) not in cross:
@@ -1152,8 +1161,15 @@ class ClassicalCompleter:
                 continue
             across = np.array([-d[1], d[0]]) / norm
             contact = max(abs(float(np.dot(m1 - m2, across))) for m1, _ in there for m2, _ in back)
-            extent = min(float(np.ptp(contours[k].pts @ across)) for k in (p, q))
-            if contact < self.join_min_contact * extent:
+            reach = max(2.0 * contact, 4.0 * w)
+            width = np.inf
+            for k in (p, q):
+                pts = contours[k].pts
+                at = np.array([x.pos for x in ends[(p, q)] if x.part == k])
+                near = pts[np.min(np.linalg.norm(pts[:, None, :] - at[None, :, :], axis=2), axis=1) <= reach]
+                if len(near):
+                    width = min(width, float(np.ptp(near @ across)))
+            if contact < self.join_min_contact * width:
                 bad.append((p, q))
         return bad
 

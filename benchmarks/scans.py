@@ -1,7 +1,8 @@
 """Icons as a scan or a photo would give them: uneven light, grey ink, noise, blur, JPEG.
 
 Run: ``python benchmarks/scans.py ICONS_JSON [--limit N] [--seed S] [--jobs J] [--px PX]
-[--light L] [--ink LO HI] [--noise N] [--blur B] [--quality Q] [--worst K]``,
+[--light L] [--ink LO HI] [--noise N] [--dust D] [--dust-px S] [--blur B] [--quality Q]
+[--worst K]``,
 for example on Iconify's lucide set, fetched with ``semlayer data fetch --sets lucide --cache
 cache/smoke``::
 
@@ -10,7 +11,9 @@ cache/smoke``::
 Each icon (``currentColor`` drawn black) is rendered at ``PX`` pixels and turned into a
 "scan": the light falls from 1 at the top left corner to ``L`` at the bottom right (a lamp
 to one side), the ink reflects from ``LO`` of it on the left to ``HI`` on the right (the
-paper all of it), the brightness is light times reflectance, Gaussian noise of ``N`` (in brightness) is added, the whole is blurred by ``B``
+paper all of it), the brightness is light times reflectance, Gaussian noise of ``N`` (in
+brightness) is added, ``D`` specks of dust (squares of ``S`` pixels, as dark as the ink
+there) are dropped at random places, the whole is blurred by ``B``
 pixels and saved as a JPEG of quality ``Q``. Each scan, and the clean PNG of the same icon at
 ``PX`` pixels, is decomposed. Printed for both: failures, fidelity (IoU of the output's dark
 pixels with the SVG's own drawing at 512 px) mean / median, how many icons fall below 0.9,
@@ -41,7 +44,7 @@ NOT_LINE_ART = "does not look like line art"
 
 
 def scan_of(svg: bytes, view_box, px: int, *, light: float, ink: tuple[float, float], noise: float, blur: float,
-            quality: int, seed: int) -> bytes:
+            quality: int, seed: int, dust: int = 0, dust_px: int = 2) -> bytes:
     """The icon as a JPEG scan (see the module text)."""
     from PIL import Image, ImageFilter
 
@@ -54,6 +57,8 @@ def scan_of(svg: bytes, view_box, px: int, *, light: float, ink: tuple[float, fl
     dark = ink[0] + (ink[1] - ink[0]) * (xx / max(w - 1, 1))
     rng = np.random.default_rng(seed)
     lum = lamp * ((1.0 - cov) + dark * cov) + rng.normal(0.0, noise, cov.shape)
+    for y, x in zip(rng.integers(0, max(h - dust_px, 1), dust), rng.integers(0, max(w - dust_px, 1), dust)):
+        lum[y:y + dust_px, x:x + dust_px] = (lamp * dark)[y:y + dust_px, x:x + dust_px]
     im = Image.fromarray((np.clip(lum, 0.0, 1.0) * 255).round().astype(np.uint8))
     if blur > 0:
         im = im.filter(ImageFilter.GaussianBlur(blur))
@@ -126,12 +131,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--light", type=float, default=0.6, help="paper brightness at the darkest corner")
     ap.add_argument("--ink", type=float, nargs=2, default=(0.2, 0.45), metavar=("LO", "HI"))
     ap.add_argument("--noise", type=float, default=0.03)
+    ap.add_argument("--dust", type=int, default=0, help="specks of dust per scan")
+    ap.add_argument("--dust-px", type=int, default=2, help="side of a speck of dust, in pixels of the scan")
     ap.add_argument("--blur", type=float, default=0.8)
     ap.add_argument("--quality", type=int, default=60)
     ap.add_argument("--worst", type=int, default=5)
     args = ap.parse_args(argv)
     options = {"light": args.light, "ink": tuple(args.ink), "noise": args.noise, "blur": args.blur,
-               "quality": args.quality}
+               "quality": args.quality, "dust": args.dust, "dust_px": args.dust_px}
     icons = sample_icons(args.icons_json, args.limit, args.seed)
     tasks = [(name, svg, args.px, options, args.seed * 100003 + k) for k, (name, svg) in enumerate(icons)]
     rows = map_jobs(_one, tasks, args.jobs, chunksize=2)

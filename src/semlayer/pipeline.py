@@ -69,6 +69,7 @@ def decompose(source: str | Path | bytes, *, config: PipelineConfig | None = Non
     # 2. Segment into visible part instances, each one connected component.
     with _timed(timings, "segment"):
         visible = segment(drawing, backend=segmenter, max_parts=MAX_PARTS)
+        left_out = _ink_left_out(drawing, visible)
 
     # 3. Amodal completion of every instance (a user's corrections of the order, if any,
     # decide which outlines count as hidden).
@@ -110,7 +111,7 @@ def decompose(source: str | Path | bytes, *, config: PipelineConfig | None = Non
             if solid is None:
                 solid = _solid_pieces(drawing, layers, visible, vectorizer, drawn=drawn)
 
-    warnings = list(drawing.warnings) + pin_notes
+    warnings = list(drawing.warnings) + left_out + pin_notes
     if result.solver == NOT_PROVEN:
         warnings.append(f"the layer order of {len(merged)} parts is the best found in {MILP_TIME_LIMIT:g} s, not proven optimal")
     warnings.extend(off_domain)
@@ -618,6 +619,27 @@ LINE_ART_UNIFORMITY = 0.3
 not line art. Lowest seen on line art: 0.41 (``cache/train6``, 156 inputs), 0.56 (lucide as
 48 px PNGs), 0.38 (as 24 px PNGs); solid glyphs with white details (mdi's map-marker-star,
 head-minus), filled tabler and iconoir icons: 0 to 0.26."""
+
+
+def _ink_left_out(drawing, visible) -> list[str]:
+    """Warn of ink that segmentation gave to no part: specks of dust or anti-aliasing that
+    are no parts (the classical segmenter's ``min_dot_area``), or what another backend
+    missed."""
+    import numpy as np
+
+    left = drawing.ink.copy()
+    for part in visible:
+        left &= ~part.mask
+    pixels = int(np.count_nonzero(left))
+    if not pixels:
+        return []
+    from scipy import ndimage
+
+    _, pieces = ndimage.label(left, structure=np.ones((3, 3), bool))
+    return [
+        f"{pieces} speck{'s' if pieces != 1 else ''} of ink ({pixels} px of the {drawing.shape[1]} x "
+        f"{drawing.shape[0]} px silhouette) belong to no part and are left out"
+    ]
 
 
 def _domain_warnings(drawing, visible) -> list[str]:

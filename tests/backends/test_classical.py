@@ -150,6 +150,57 @@ def test_dots_on_the_background_and_inside_a_face_are_parts_of_their_own():
     assert iou(out, want) > 0.97
 
 
+def test_a_dot_beside_a_thick_stroke_takes_none_of_the_strokes_ink():
+    # A dot 3 px off a 20 px stroke: every ink pixel nearer the dot than the face inside
+    # the stroke went to the dot across the white between them (a bite out of the ring).
+    ring = '<circle cx="256" cy="256" r="120" stroke-width="20"/>'
+    dot = '<circle cx="256" cy="115" r="8" fill="#000" stroke="none"/>'
+    drawing = drawing_of(ring, dot)
+    parts = ClassicalSegmenter().segment(drawing)
+    assert sorted(p.kind for p in parts) == ["closed", "thin"]
+    closed = next(p for p in parts if p.kind == "closed")
+    thin = next(p for p in parts if p.kind == "thin")
+    assert (painted_mask(ring, stroke_width=20) & drawing.ink & ~closed.mask).sum() == 0
+    assert iou(thin.mask, painted_mask(dot)) > 0.9
+
+
+def test_specks_of_ink_are_no_parts_and_are_warned_of():
+    # Twelve pixel-sized specks around a ring (dust on a scan): no part each, no ink taken
+    # from the ring, and a warning names them; a dot a stroke wide is still a part.
+    from semlayer.pipeline import decompose
+    from tests.conftest import svg_string
+
+    ring = '<circle cx="256" cy="256" r="120"/>'
+    specks = [
+        f'<rect x="{256 + 128 * np.cos(a):.1f}" y="{256 + 128 * np.sin(a):.1f}" width="1.2" height="1.2" fill="#000" stroke="none"/>'
+        for a in np.linspace(0, 2 * np.pi, 12, endpoint=False)
+    ]
+    dot = '<path d="M420 420h.01" fill="none"/>'
+    drawing = drawing_of(ring, dot, *specks)
+    parts = ClassicalSegmenter().segment(drawing)
+    assert sorted(p.kind for p in parts) == ["closed", "thin"]
+    covered = np.logical_or.reduce([p.mask for p in parts])
+    left = drawing.ink & ~covered
+    assert 12 <= left.sum() <= 12 * 4
+    assert (painted_mask(ring) & drawing.ink & ~covered).sum() == 0
+    result = decompose(svg_string(ring, dot, *specks))
+    assert len(result.layers) == 2
+    assert any("12 specks of ink" in w and "belong to no part" in w for w in result.warnings)
+    # the same as a bitmap
+    import io
+
+    from PIL import Image
+
+    png = io.BytesIO()
+    Image.fromarray(np.where(drawing.ink, 0, 255).astype(np.uint8)).save(png, format="PNG")
+    result = decompose(png.getvalue())
+    assert len(result.layers) == 2
+    assert any("specks of ink" in w for w in result.warnings)
+    # Kept as parts where the user asks (a drawing of fine dots):
+    kept = ClassicalSegmenter(max_speck_area=0.0).segment(drawing)
+    assert len(kept) == 14
+
+
 def test_three_parts_in_a_stack():
     bottom = '<rect x="60" y="60" width="220" height="220"/>'
     middle = '<circle cx="280" cy="280" r="110"/>'

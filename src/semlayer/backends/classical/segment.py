@@ -152,6 +152,15 @@ class ClassicalSegmenter:
     """Thin parts and open strokes attached to other ink need ``min_attached_area * w**2``
     pixels: smaller ones are the ink wedges where strokes meet at a sharp tip or at a
     grazing junction, part of the outline they sit on (a free-standing dot stays a part)."""
+    min_dot_area: float = 0.25
+    max_speck_area: float = 9.0
+    """A free-standing piece of ink (a dot) smaller than both ``min_dot_area * w**2`` and
+    ``max_speck_area`` pixels of the input (canvas pixels for SVG input) is a speck (dust
+    on a scan, a pixel of anti-aliasing beside a thick stroke): it belongs to no part, and
+    the pipeline warns of it. A dot a stroke wide is ``0.79 * w**2``; the pipeline's
+    undrawn-ink pieces (``pipeline.UNDRAWN_MIN_AREA``) use the same quarter of ``w**2``.
+    The pixel bound keeps small details of solid glyphs, whose ``w`` is their bars' width,
+    and the quarter of ``w**2`` a small bitmap's single pixels (a dot of a 24 px icon)."""
 
     def segment(self, drawing: Drawing, *, max_parts: int | None = None) -> list[VisiblePart]:
         """The visible parts; more than ``max_parts`` raise
@@ -211,9 +220,15 @@ class ClassicalSegmenter:
         # A separate piece of ink with one white region all round it and no seed (a dot or
         # a short dash, on the background or inside a face) is a part of its own: its
         # nearest seed lies across white and belongs to another shape.
+        # A dot is its own ink only: it takes no pixel of the ink around it across the
+        # white between them (a dot beside a thick stroke would take the stroke's near side).
+        dots = np.zeros_like(ink)
+        specks = np.zeros_like(ink)
+        speck_below = min(self.min_dot_area * w * w, self.max_speck_area * drawing.source_pixel**2)
         if kinds:
             blobs, n_blobs = ndimage.label(ink2, structure=np.ones((3, 3), bool))
             seeded = set(np.unique(blobs[(seed_id > 0) & ink2]).tolist())
+            sizes = np.bincount(blobs.ravel(), minlength=n_blobs + 1)
             for sl, lab in zip(ndimage.find_objects(blobs), range(1, n_blobs + 1)):
                 if lab in seeded or sl is None:
                     continue
@@ -221,7 +236,11 @@ class ClassicalSegmenter:
                 blob = blobs[win] == lab
                 ring = dilate(blob, 1.5) & ~blob & white[win]
                 if len(np.unique(faces[win][ring])) <= 1:
+                    if sizes[lab] < speck_below:
+                        specks[win] |= blob
+                        continue
                     seed_id[win][blob] = len(kinds) + 1
+                    dots[win] |= blob
                     kinds.append("thin")
                     check(len(kinds), at_least=True)
         if not kinds:
@@ -230,10 +249,12 @@ class ClassicalSegmenter:
             kinds = ["thin"] * int(seed_id.max())
         check(len(kinds), at_least=False)
         box = bbox(ink2 | (seed_id > 0), 1)
-        crop = seed_id[box]
+        crop = np.where(dots[box], 0, seed_id[box])
         _, (jy, jx) = ndimage.distance_transform_edt(crop == 0, return_indices=True)
         part_map = np.zeros_like(seed_id)
         part_map[box] = np.where(ink2[box] | (crop > 0), crop[jy, jx], 0)
+        part_map[dots] = seed_id[dots]
+        part_map[specks] = 0
 
         inner = (slice(FRAME, -FRAME), slice(FRAME, -FRAME))
         part_map, white = part_map[inner], white[inner]

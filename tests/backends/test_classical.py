@@ -165,15 +165,15 @@ def test_a_dot_beside_a_thick_stroke_takes_none_of_the_strokes_ink():
 
 
 def test_specks_of_ink_are_no_parts_and_are_warned_of():
-    # Twelve pixel-sized specks around a ring (dust on a scan): no part each, no ink taken
+    # Sixteen pixel-sized specks around and inside a ring (dust on a scan): no part each, no ink taken
     # from the ring, and a warning names them; a dot a stroke wide is still a part.
     from semlayer.pipeline import decompose
     from tests.conftest import svg_string
 
     ring = '<circle cx="256" cy="256" r="120"/>'
     specks = [
-        f'<rect x="{256 + 128 * np.cos(a):.1f}" y="{256 + 128 * np.sin(a):.1f}" width="1.2" height="1.2" fill="#000" stroke="none"/>'
-        for a in np.linspace(0, 2 * np.pi, 12, endpoint=False)
+        f'<rect x="{256 + r * np.cos(a):.1f}" y="{256 + r * np.sin(a):.1f}" width="1.2" height="1.2" fill="#000" stroke="none"/>'
+        for r, n in ((128, 12), (60, 4)) for a in np.linspace(0, 2 * np.pi, n, endpoint=False)
     ]
     dot = '<path d="M420 420h.01" fill="none"/>'
     drawing = drawing_of(ring, dot, *specks)
@@ -181,11 +181,12 @@ def test_specks_of_ink_are_no_parts_and_are_warned_of():
     assert sorted(p.kind for p in parts) == ["closed", "thin"]
     covered = np.logical_or.reduce([p.mask for p in parts])
     left = drawing.ink & ~covered
-    assert 12 <= left.sum() <= 12 * 4
-    assert (painted_mask(ring) & drawing.ink & ~covered).sum() == 0
+    assert 16 <= left.sum() <= 16 * 4
+    stroke = painted_mask('<circle cx="256" cy="256" r="120" fill="none"/>')
+    assert (stroke & drawing.ink & ~covered).sum() == 0
     result = decompose(svg_string(ring, dot, *specks))
     assert len(result.layers) == 2
-    assert any("12 specks of ink" in w and "belong to no part" in w for w in result.warnings)
+    assert any("16 specks of ink" in w and "belong to no part" in w for w in result.warnings)
     # the same as a bitmap
     import io
 
@@ -198,7 +199,7 @@ def test_specks_of_ink_are_no_parts_and_are_warned_of():
     assert any("specks of ink" in w for w in result.warnings)
     # Kept as parts where the user asks (a drawing of fine dots):
     kept = ClassicalSegmenter(max_speck_area=0.0).segment(drawing)
-    assert len(kept) == 14
+    assert len(kept) == 18
 
 
 def test_three_parts_in_a_stack():

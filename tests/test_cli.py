@@ -196,6 +196,26 @@ def test_solid_glyph_gives_output_with_a_warning(tmp_path, capsys):
     assert out.read_text().count("<path") >= 1
 
 
+def test_a_dusty_bitmap_gives_the_clean_layers_and_warns_of_the_specks(tmp_path, capsys):
+    from PIL import Image
+
+    ink = ink_of(ICON)
+    rng = np.random.default_rng(3)
+    paper = np.argwhere(~ink)
+    dusty = ink.copy()
+    for y, x in paper[rng.choice(len(paper), 25, replace=False)]:
+        dusty[y, x] = True
+    outs = []
+    for name, mask in (("clean.png", ink), ("dusty.png", dusty)):
+        Image.fromarray(np.where(mask, 0, 255).astype(np.uint8)).save(tmp_path / name)
+        out = tmp_path / (name + ".svg")
+        assert main(["decompose", str(tmp_path / name), "-o", str(out)]) == 0
+        outs.append(out.read_text().count("data-part="))
+    err = capsys.readouterr().err
+    assert outs[0] == outs[1] == 3
+    assert re.search(r"warning: \d+ specks of ink \(\d+ px", err)
+
+
 def test_stroked_lines_without_a_face_are_line_art_but_a_bitmap_of_them_warns(tmp_path, capsys):
     # An equal sign drawn with strokes of one declared width is line art though it has no
     # closed face: no warning. As a bitmap nothing declares its strokes, and with no face
